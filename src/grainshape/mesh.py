@@ -1,0 +1,90 @@
+"""The triangle mesh type that flows through grainshape."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = ["TriangleMesh"]
+
+
+@dataclass(frozen=True, eq=False)
+class TriangleMesh:
+    """A closed, outward-oriented triangle mesh of one grain.
+
+    Attributes
+    ----------
+    vertices : (V, 3) float64 array
+        Vertex coordinates, in ``unit``.
+    faces : (F, 3) int64 array
+        Vertex indices of each triangle, counter-clockwise seen from outside (outward normals).
+    name : str
+        Grain name (file stem for files read from disk).
+    unit : str
+        Length unit of the coordinates ("" when unknown).
+    source : str
+        Where the grain comes from (a path, "embedded:stones", "generated", ...).
+    notes : tuple of str
+        What was repaired or assumed while reading (duplicate faces removed, largest of 2
+        components kept, surface triangulated from a point cloud, ...).
+    """
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    name: str = ""
+    unit: str = ""
+    source: str = ""
+    notes: tuple[str, ...] = field(default_factory=tuple)
+
+    def __post_init__(self):
+        v = np.ascontiguousarray(self.vertices, dtype=np.float64)
+        f = np.ascontiguousarray(self.faces, dtype=np.int64)
+        if v.ndim != 2 or v.shape[1] != 3:
+            raise ValueError(f"`vertices` must be a (V, 3) array, got shape {v.shape}")
+        if f.ndim != 2 or f.shape[1] != 3:
+            raise ValueError(f"`faces` must be a (F, 3) array, got shape {f.shape}")
+        if f.size and (f.min() < 0 or f.max() >= len(v)):
+            raise ValueError(
+                f"`faces` index vertices 0..{len(v) - 1}, got indices {f.min()}..{f.max()}"
+            )
+        v.setflags(write=False)
+        f.setflags(write=False)
+        object.__setattr__(self, "vertices", v)
+        object.__setattr__(self, "faces", f)
+        object.__setattr__(self, "notes", tuple(self.notes))
+
+    @property
+    def triangles(self) -> np.ndarray:
+        """(F, 3, 3) float64 array: the coordinates of each triangle's corners."""
+        return self.vertices[self.faces]
+
+    def transformed(self, rotation: np.ndarray, translation: np.ndarray | None = None,
+                    **changes) -> TriangleMesh:
+        """Return ``x -> x @ rotation.T + translation`` applied to the vertices.
+
+        An improper ``rotation`` (determinant < 0) reverses the face order so that normals stay outward.
+        """
+        rotation = np.asarray(rotation, dtype=np.float64)
+        v = self.vertices @ rotation.T
+        if translation is not None:
+            v = v + np.asarray(translation, dtype=np.float64)
+        f = self.faces if np.linalg.det(rotation) > 0 else self.faces[:, ::-1]
+        return self.with_(vertices=v, faces=f, **changes)
+
+    def with_(self, **changes) -> TriangleMesh:
+        """A copy with some fields replaced."""
+        fields = dict(vertices=self.vertices, faces=self.faces, name=self.name, unit=self.unit,
+                      source=self.source, notes=self.notes)
+        fields.update(changes)
+        return TriangleMesh(**fields)
+
+    def to_trimesh(self):
+        """This mesh as a :class:`trimesh.Trimesh` (no processing, no merging)."""
+        import trimesh
+
+        return trimesh.Trimesh(self.vertices, self.faces, process=False, validate=False)
+
+    def __repr__(self) -> str:
+        return (f"TriangleMesh(name={self.name!r}, vertices={len(self.vertices)}, "
+                f"faces={len(self.faces)}, unit={self.unit!r})")
