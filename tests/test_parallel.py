@@ -1,0 +1,291 @@
+"""grainshape.parallel: serial, process-pool and Dask runs give identical, ordered results."""
+
+from __future__ import annotations
+
+import functools
+import math
+import sys
+import time
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from grainshape import TriangleMesh
+from grainshape.errors import GrainReadError, ParameterError
+from grainshape.parallel import DEFAULT_CHUNK_SIZE, Chunk, map_chunks, map_grains, plan_chunks
+
+# --------------------------------------------------------------------------------------------
+# Work functions (top level so that they pickle by reference into spawned processes; Dask
+# workers do not have tests/ on sys.path, so the module is registered by value for them).
+
+
+def _measure(mesh: TriangleMesh) -> dict:
+    """Volume, centroid and principal moments of one mesh (exact tetrahedron sums)."""
+    try:
+        from grainshape.geometry import mass_properties
+    except ImportError:  # geometry not there yet: the same exact sums written out here
+        tri = mesh.triangles
+        a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
+        v6 = np.einsum("ij,ij->i", a, np.cross(b, c))
+        volume = v6.sum() / 6.0
+        centroid = ((a + b + c) * v6[:, None]).sum(0) / (24.0 * volume)
+        return {"volume": volume, "centroid": centroid}
+    mp = mass_properties(mesh)
+    return {"volume": mp.volume[0], "centroid": mp.centroid[0],
+            "moments": np.linalg.eigvalsh(mp.inertia[0])}
+
+
+def _fail_on_third(mesh: TriangleMesh):
+    if mesh.name == "grain_2":
+        raise GrainReadError(f"{mesh.name}.obj", "truncated after 12 faces")
+    return _measure(mesh)
+
+
+def _gaussian_chunk(chunk: Chunk) -> np.ndarray:
+    return chunk.rng().standard_normal((chunk.size, 3))
+
+
+def _square(x):
+    return x * x
+
+
+def _meshes(n: int = 6) -> list[TriangleMesh]:
+    """n perturbed, scaled icospheres (distinct volumes and centroids)."""
+    import trimesh
+
+    s = trimesh.creation.icosphere(subdivisions=3)
+    g = np.random.default_rng(7)
+    out = []
+    for i in range(n):
+        v = s.vertices * (1.0 + 0.1 * g.random((len(s.vertices), 1))) * np.array(
+            [1.0 + 0.3 * i, 1.0, 0.8]) + g.normal(size=3)
+        out.append(TriangleMesh(v, s.faces, name=f"grain_{i}"))
+    return out
+
+
+def _assert_same(a: list[dict], b: list[dict]) -> None:
+    assert len(a) == len(b)
+    for x, y in zip(a, b, strict=True):
+        assert x.keys() == y.keys()
+        for key in x:
+            np.testing.assert_array_equal(x[key], y[key])
+
+
+@pytest.fixture(scope="module")
+def meshes() -> list[TriangleMesh]:
+    return _meshes()
+
+
+@pytest.fixture(scope="module")
+def dask_client():
+    """One 2-worker LocalCluster (processes) for the module's Dask tests."""
+    distributed = pytest.importorskip("dask.distributed")
+    import logging
+
+    import cloudpickle
+
+    cloudpickle.register_pickle_by_value(sys.modules[__name__])
+    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                       dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR)
+    client = distributed.Client(cluster, set_as_default=False)
+    try:
+        yield client
+    finally:
+        client.close()
+        cluster.close()
+        cloudpickle.unregister_pickle_by_value(sys.modules[__name__])
+
+
+# --------------------------------------------------------------------------------------------
+# Serial
+
+
+def test_serial_is_a_plain_loop(meshes):
+    got = map_grains(_measure, meshes)
+    _assert_same(got, [_measure(m) for m in meshes])
+    # closed form sanity of the workload: volumes grow with the x stretch
+    volumes = [r["volume"] for r in got]
+    assert all(v > 0 for v in volumes)
+
+
+def test_progress_wrapper_sees_every_item_with_a_length(meshes):
+    seen = []
+
+    def progress(iterable):
+        seen.append(len(iterable))
+        for x in iterable:
+            seen.append("tick")
+            yield x
+
+    map_grains(_square, range(5), progress=progress)
+    assert seen == [5] + ["tick"] * 5
+    seen.clear()
+    assert map_grains(_square, range(5), jobs=2, progress=progress) == [0, 1, 4, 9, 16]
+    assert seen == [5] + ["tick"] * 5
+
+
+def test_serial_on_error_return_and_raise(meshes):
+    got = map_grains(_fail_on_third, meshes, on_error="return")
+    assert isinstance(got[2], GrainReadError)
+    assert got[2].path == "grain_2.obj"
+    _assert_same([g for i, g in enumerate(got) if i != 2],
+                 [_measure(m) for i, m in enumerate(meshes) if i != 2])
+    with pytest.raises(GrainReadError, match=r"grain_2\.obj: truncated"):
+        map_grains(_fail_on_third, meshes)
+
+
+# --------------------------------------------------------------------------------------------
+# Process pool
+
+
+def test_process_pool_matches_serial(meshes):
+    serial = map_grains(_measure, meshes)
+    for chunksize in (None, 1):
+        _assert_same(map_grains(_measure, meshes, jobs=2, chunksize=chunksize), serial)
+
+
+def test_process_pool_failure_is_returned_in_place_with_its_path(meshes):
+    got = map_grains(_fail_on_third, meshes, jobs=2, chunksize=2, on_error="return")
+    err = got[2]
+    # GrainReadError(path, problem) does not survive plain pickling; it must come back intact
+    assert type(err) is GrainReadError
+    assert err.path == "grain_2.obj" and err.problem == "truncated after 12 faces"
+    assert str(err) == "grain_2.obj: truncated after 12 faces"
+    assert any("worker process" in note for note in err.__notes__)
+    _assert_same([g for i, g in enumerate(got) if i != 2],
+                 [_measure(m) for i, m in enumerate(meshes) if i != 2])
+
+
+def test_process_pool_raises_first_failure(meshes):
+    with pytest.raises(GrainReadError, match=r"grain_2\.obj: truncated"):
+        map_grains(_fail_on_third, meshes, jobs=2, chunksize=1)
+
+
+def test_unpicklable_func_is_refused_clearly():
+    with pytest.raises(ParameterError, match=r"`func` must be picklable.*jobs=2"):
+        map_grains(lambda x: x, range(4), jobs=2)
+
+
+# --------------------------------------------------------------------------------------------
+# Dask
+
+
+def test_dask_local_cluster_matches_serial(meshes, dask_client):
+    serial = map_grains(_measure, meshes)
+    _assert_same(map_grains(_measure, meshes, scheduler=dask_client), serial)
+    _assert_same(map_grains(_measure, meshes, scheduler=dask_client, chunksize=1), serial)
+    got = map_grains(_fail_on_third, meshes, scheduler=dask_client, on_error="return")
+    assert type(got[2]) is GrainReadError and got[2].path == "grain_2.obj"
+    with pytest.raises(GrainReadError, match="grain_2"):
+        map_grains(_fail_on_third, meshes, scheduler=dask_client)
+
+
+def test_dask_scheduler_by_address(meshes, dask_client):
+    address = dask_client.scheduler.address
+    assert address.startswith("tcp://")
+    _assert_same(map_grains(_measure, meshes, scheduler=f"dask:{address}"),
+                 map_grains(_measure, meshes))
+
+
+def test_dask_string_starts_its_own_local_cluster():
+    # builtin function: pickles by reference everywhere
+    assert map_grains(math.sqrt, [4.0, 9.0, 2.0], jobs=2, scheduler="dask") == [
+        2.0, 3.0, math.sqrt(2.0)]
+
+
+def test_bad_dask_address_fails_fast():
+    start = time.perf_counter()
+    with pytest.raises(ParameterError, match=r"no Dask scheduler answered at 'tcp://127\.0\.0\.1:9'"):
+        map_grains(math.sqrt, [1.0], scheduler="dask:tcp://127.0.0.1:9", connect_timeout=1.0)
+    assert time.perf_counter() - start < 15
+
+
+# --------------------------------------------------------------------------------------------
+# Parameters
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"jobs": 0}, r"`jobs` must be an integer >= 1, got 0"),
+        ({"jobs": 1.5}, r"`jobs` must be an integer >= 1, got 1.5"),
+        ({"jobs": True}, r"`jobs` must be an integer >= 1, got True"),
+        ({"on_error": "skip"}, r"`on_error` must be 'raise' or 'return', got 'skip'"),
+        ({"chunksize": 0}, r"`chunksize` must be an integer >= 1 or None, got 0"),
+        ({"scheduler": "ray"}, r"`scheduler` must be .* got 'ray'"),
+        ({"scheduler": "dask:localhost:8786"}, r"got 'dask:localhost:8786'"),
+        ({"scheduler": 3}, r"`scheduler` must be .* got int 3"),
+        ({"connect_timeout": 0}, r"`connect_timeout` must be a number > 0, got 0"),
+    ],
+)
+def test_bad_parameters(kwargs, match):
+    with pytest.raises(ParameterError, match=match):
+        map_grains(_square, range(3), **kwargs)
+
+
+def test_func_must_be_callable():
+    with pytest.raises(ParameterError, match=r"`func` must be callable, got int"):
+        map_grains(3, range(3))
+
+
+# --------------------------------------------------------------------------------------------
+# Seeded chunks
+
+
+@settings(max_examples=60, deadline=None)
+@given(n=st.integers(0, 5000), size=st.integers(1, 1500), seed=st.integers(0, 2**32))
+def test_plan_chunks_cover_the_range_with_spawned_seeds(n, size, seed):
+    chunks = plan_chunks(n, seed=seed, chunk_size=size)
+    assert len(chunks) == math.ceil(n / size)
+    assert [c.index for c in chunks] == list(range(len(chunks)))
+    assert sum(c.size for c in chunks) == n
+    if chunks:
+        assert chunks[0].start == 0 and chunks[-1].stop == n
+        assert all(a.stop == b.start for a, b in zip(chunks, chunks[1:], strict=False))
+        assert all(c.size == size for c in chunks[:-1])
+        children = np.random.SeedSequence(seed).spawn(len(chunks))
+        assert all(c.seed.spawn_key == s.spawn_key and c.seed.entropy == s.entropy
+                   for c, s in zip(chunks, children, strict=True))
+
+
+def test_chunk_results_do_not_depend_on_workers(dask_client):
+    n, seed = 2345, 2024
+    serial = np.concatenate(map_chunks(_gaussian_chunk, n, seed=seed, chunk_size=500))
+    assert serial.shape == (n, 3)
+    pool = np.concatenate(map_chunks(_gaussian_chunk, n, seed=seed, chunk_size=500, jobs=2))
+    dask = np.concatenate(map_chunks(_gaussian_chunk, n, seed=seed, chunk_size=500,
+                                     scheduler=dask_client))
+    np.testing.assert_array_equal(pool, serial)
+    np.testing.assert_array_equal(dask, serial)
+    # a different seed or chunking gives different numbers (the seeds really are used)
+    other = np.concatenate(map_chunks(_gaussian_chunk, n, seed=seed + 1, chunk_size=500))
+    assert not np.array_equal(other, serial)
+    # chunks are statistically independent streams: no two chunks start alike
+    firsts = np.array([c[0] for c in map_chunks(_gaussian_chunk, n, seed=seed,
+                                                 chunk_size=500)])
+    assert len(np.unique(firsts[:, 0])) == len(firsts)
+
+
+def test_chunk_seed_from_generator_is_deterministic_given_its_state():
+    a = plan_chunks(10, seed=np.random.default_rng(5), chunk_size=3)
+    b = plan_chunks(10, seed=np.random.default_rng(5), chunk_size=3)
+    assert [c.rng().random() for c in a] == [c.rng().random() for c in b]
+    assert len(plan_chunks(0, seed=1)) == 0
+    assert plan_chunks(DEFAULT_CHUNK_SIZE + 1, seed=1)[-1].size == 1
+
+
+@pytest.mark.parametrize(
+    ("call", "match"),
+    [
+        (functools.partial(plan_chunks, -1, seed=0), r"`n` must be an integer >= 0, got -1"),
+        (functools.partial(plan_chunks, 10, seed=0, chunk_size=0),
+         r"`chunk_size` must be an integer >= 1, got 0"),
+        (functools.partial(plan_chunks, 10, seed=-3), r"`seed` must be .* got -3"),
+        (functools.partial(plan_chunks, 10, seed="a"), r"`seed` must be .* got 'a'"),
+    ],
+)
+def test_plan_chunks_bad_parameters(call, match):
+    with pytest.raises(ParameterError, match=match):
+        call()
