@@ -1,0 +1,282 @@
+"""Mesh checks and repairs applied to every grain that is read.
+
+:func:`check_mesh` turns a triangle soup that describes a closed surface into a clean, closed,
+outward-oriented :class:`~grainshape.mesh.TriangleMesh`, in this order:
+
+1. merge duplicate vertices (identical, or within ``1e-10`` of the bounding-box diagonal) and drop
+   vertices no face uses;
+2. remove degenerate faces (a repeated vertex, or zero area) and duplicate faces (the same three
+   vertices in any order, the first one is kept);
+3. reject open meshes: every edge must be shared by exactly two faces, otherwise
+   :class:`~grainshape.errors.MeshQualityError` says how many boundary and non-manifold edges there are;
+4. split the connected components, make each one's orientation consistent (faces neighbouring
+   across an edge traverse it in opposite directions) and outward (positive signed volume);
+5. keep the largest component by volume, with a note naming the others;
+6. reject a zero or negative volume.
+
+Every repair that changes something adds a line to ``TriangleMesh.notes``. All steps are array
+operations (``np.unique`` on sorted edges, sparse connected components, pointer jumping on a
+spanning tree for orientation); nothing loops over faces in Python.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import MeshQualityError
+from ..mesh import TriangleMesh
+
+__all__ = ["check_mesh", "signed_volumes", "volume_centroid"]
+
+_MERGE_TOL = 1e-10   # relative to the bounding-box diagonal
+_AREA_TOL = 1e-14    # twice the triangle area, relative to diag**2 (exact zero in practice)
+_VOLUME_TOL = 1e-12  # relative to diag**3
+
+
+def signed_volumes(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """(F,) signed volumes of the tetrahedra (origin, a, b, c), positive for outward faces about an interior origin."""
+    a, b, c = (vertices[faces[:, i]] for i in range(3))
+    return np.einsum("ij,ij->i", a, np.cross(b, c)) / 6.0
+
+
+def volume_centroid(vertices: np.ndarray, faces: np.ndarray) -> tuple[float, np.ndarray]:
+    """Exact volume and (3,) volume centroid of a closed mesh (sum over signed tetrahedra).
+
+    The tetrahedra are taken about the vertices' mean to limit round-off; see
+    docs/architecture.md, "Definitions".
+    """
+    ref = vertices.mean(axis=0)
+    v = vertices - ref
+    vol = signed_volumes(v, faces)
+    total = vol.sum()
+    if total == 0:
+        return 0.0, ref.copy()
+    tri = v[faces]  # (F, 3, 3)
+    centroid = (vol[:, None] * tri.sum(axis=1)).sum(axis=0) / (4.0 * total)
+    return float(total), centroid + ref
+
+
+def unique_rows(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Unique rows of an (N, k) int array via lexsort (much faster than ``np.unique(axis=0)``).
+
+    Returns ``(first, inverse, counts)``: index of the first occurrence of each unique row (in
+    lexicographic order of the rows), the (N,) unique-row id of every row, and the (U,) counts.
+    """
+    n = len(a)
+    if n == 0:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0, np.int64)
+    order = np.lexsort(a.T[::-1])
+    s = a[order]
+    new = np.ones(n, dtype=bool)
+    new[1:] = np.any(s[1:] != s[:-1], axis=1)
+    group = np.cumsum(new) - 1
+    inverse = np.empty(n, dtype=np.int64)
+    inverse[order] = group
+    starts = np.flatnonzero(new)
+    first = order[starts]  # lexsort is stable: the first occurrence comes first in its group
+    counts = np.diff(np.append(starts, n))
+    return first, inverse, counts
+
+
+def _where(mesh: TriangleMesh) -> str:
+    return mesh.source or mesh.name or "<mesh>"
+
+
+def _merge_vertices(v: np.ndarray, f: np.ndarray, notes: list[str]) -> tuple[np.ndarray, np.ndarray]:
+    diag = float(np.linalg.norm(np.ptp(v, axis=0))) if len(v) else 0.0
+    if diag > 0:
+        key = np.round((v - v.min(axis=0)) / (_MERGE_TOL * diag)).astype(np.int64)
+    else:
+        key = v
+    first, inverse, _ = unique_rows(key)
+    n_merged = len(v) - len(first)
+    if n_merged:
+        notes.append(f"merged {n_merged} duplicate vertices")
+    # keep the first occurrence's coordinates, in first-occurrence order
+    order = np.argsort(first, kind="stable")
+    rank = np.empty_like(order)
+    rank[order] = np.arange(len(order))
+    v = v[first[order]]
+    f = rank[inverse][f]
+    used = np.zeros(len(v), dtype=bool)
+    used[f.ravel()] = True
+    if not used.all():
+        notes.append(f"dropped {int((~used).sum())} vertices used by no face")
+        remap = np.cumsum(used) - 1
+        v = v[used]
+        f = remap[f]
+    return v, f
+
+
+def _clean_faces(v: np.ndarray, f: np.ndarray, notes: list[str]) -> np.ndarray:
+    repeated = (f[:, 0] == f[:, 1]) | (f[:, 1] == f[:, 2]) | (f[:, 0] == f[:, 2])
+    diag = float(np.linalg.norm(np.ptp(v, axis=0)))
+    cross = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
+    zero_area = np.einsum("ij,ij->i", cross, cross) <= (_AREA_TOL * diag**2) ** 2
+    degenerate = repeated | zero_area
+    if degenerate.any():
+        notes.append(f"removed {int(degenerate.sum())} degenerate faces "
+                     f"({int(repeated.sum())} with a repeated vertex, "
+                     f"{int((zero_area & ~repeated).sum())} of zero area)")
+        f = f[~degenerate]
+    lo, hi = f.min(axis=1), f.max(axis=1)
+    first, _, _ = unique_rows(np.stack([lo, f.sum(axis=1) - lo - hi, hi], axis=1))
+    if len(first) < len(f):
+        notes.append(f"removed {len(f) - len(first)} duplicate faces")
+        f = f[np.sort(first)]
+    return f
+
+
+def _edges(f: np.ndarray):
+    """Directed half-edges (3F, 2), their undirected ids (3F,) and the counts of each undirected edge."""
+    half = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])  # face k -> rows k, F+k, 2F+k
+    lo, hi = np.minimum(half[:, 0], half[:, 1]), np.maximum(half[:, 0], half[:, 1])
+    key = lo * (int(f.max()) + 1) + hi
+    _, edge_id, counts = np.unique(key, return_inverse=True, return_counts=True)
+    return half, edge_id.reshape(-1), counts
+
+
+def _orient(f: np.ndarray, where: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Consistent orientation of a closed 2-manifold mesh, component by component.
+
+    Faces neighbouring across an edge must traverse it in opposite directions. The relative
+    orientation of neighbours is propagated along a breadth-first spanning forest of the face
+    graph; the parity of each face's path to its root is found by pointer jumping (log-depth
+    array passes, no loop over faces).
+
+    Returns the faces with some flipped, the (F,) component label of each face and the (F,) bool
+    mask of the faces flipped.
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import breadth_first_order, connected_components
+
+    n_f = len(f)
+    half, edge_id, _ = _edges(f)
+    face_of = np.tile(np.arange(n_f), 3)
+    order = np.argsort(edge_id, kind="stable")
+    # every edge has exactly two half-edges (checked before): pair them
+    h0, h1 = order[0::2], order[1::2]
+    fa, fb = face_of[h0], face_of[h1]
+    # same direction on both faces -> the two faces disagree (one of them must flip)
+    disagree = half[h0, 0] == half[h1, 0]
+    adj = coo_matrix((np.ones(len(fa)), (fa, fb)), shape=(n_f, n_f)).tocsr()
+    n_comp, labels = connected_components(adj, directed=False)
+    flip = np.zeros(n_f, dtype=bool)
+    if not disagree.any():
+        return f, labels, flip
+    adj = (adj + adj.T).tocsr()
+    pred = np.full(n_f, -1, dtype=np.int64)
+    roots = np.unique(labels, return_index=True)[1]
+    for root in roots:  # one call per connected component, not per face
+        _, p = breadth_first_order(adj, root, directed=False, return_predecessors=True)
+        sel = p >= 0
+        pred[sel] = p[sel]
+    is_root = pred < 0
+    parent = np.where(is_root, np.arange(n_f), pred)
+    # relation of each face to its parent, looked up among the face pairs by a sorted key
+    pair_key = np.minimum(fa, fb) * n_f + np.maximum(fa, fb)
+    srt = np.argsort(pair_key)
+    child = np.flatnonzero(~is_root)
+    ck = np.minimum(child, parent[child]) * n_f + np.maximum(child, parent[child])
+    parity = np.zeros(n_f, dtype=bool)
+    parity[child] = disagree[srt[np.searchsorted(pair_key, ck, sorter=srt)]]
+    anc = parent.copy()
+    for _ in range(64):  # pointer jumping: at most log2(depth) passes
+        if np.all(is_root[anc]):
+            break
+        parity = parity ^ parity[anc]
+        anc = anc[anc]
+    flip = parity
+    f = _flipped(f, flip)
+    half2 = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
+    if np.any(half2[h0, 0] == half2[h1, 0]):
+        raise MeshQualityError(where, "is not orientable (no consistent inside and outside)")
+    return f, labels, flip
+
+
+def _flipped(f: np.ndarray, flip: np.ndarray) -> np.ndarray:
+    out = f.copy()
+    out[flip] = f[flip][:, ::-1]
+    return out
+
+
+def check_mesh(mesh: TriangleMesh) -> TriangleMesh:
+    """Check and repair a grain mesh: closed, consistently outward-oriented, one component.
+
+    Parameters
+    ----------
+    mesh : TriangleMesh
+        Any triangle mesh (possibly a triangle soup with duplicated vertices, as STL stores it).
+
+    Returns
+    -------
+    TriangleMesh
+        The repaired mesh, same name, unit and source, with one note per repair appended to
+        ``mesh.notes``. A mesh that needs no repair comes back with the same arrays and notes.
+
+    Raises
+    ------
+    MeshQualityError
+        Fewer than 4 vertices or no face, an open or non-manifold surface (the message gives the
+        numbers of boundary and non-manifold edges), a non-orientable one, or a zero or negative
+        volume after repair. The message starts with ``mesh.source`` (or the name).
+    """
+    where = _where(mesh)
+    v = np.asarray(mesh.vertices, dtype=np.float64)
+    f = np.asarray(mesh.faces, dtype=np.int64)
+    if len(v) < 4 or len(f) < 4:
+        raise MeshQualityError(where, f"has {len(v)} vertices and {len(f)} faces; a closed "
+                                      "surface needs at least 4 of each")
+    if not np.isfinite(v).all():
+        raise MeshQualityError(where, "has NaN or infinite vertex coordinates")
+    notes: list[str] = []
+    v, f = _merge_vertices(v, f, notes)
+    f = _clean_faces(v, f, notes)
+    if len(f) < 4:
+        raise MeshQualityError(where, f"has only {len(f)} faces left after removing degenerate ones")
+    v, f = _drop_unused(v, f)
+
+    _, _, counts = _edges(f)
+    boundary, nonmanifold = int((counts == 1).sum()), int((counts > 2).sum())
+    if boundary or nonmanifold:
+        raise MeshQualityError(
+            where, f"is not a closed surface: {boundary} boundary edges (used by one face) and "
+                   f"{nonmanifold} non-manifold edges (used by more than two faces)")
+
+    oriented, labels, flip = _orient(f, where)
+    n_comp = int(labels.max()) + 1
+    vols = np.bincount(labels, weights=signed_volumes(v - v.mean(axis=0), oriented),
+                       minlength=n_comp)
+    flip = flip ^ (vols < 0)[labels]
+    vols = np.abs(vols)
+    if flip.any():
+        f = _flipped(f, flip)
+        notes.append(f"reversed {int(flip.sum())} of {len(f)} faces for a consistent outward "
+                     "orientation")
+    if n_comp > 1:
+        keep = int(np.argmax(vols))
+        others = np.delete(vols, keep)
+        share = others.sum() / vols.sum() if vols.sum() > 0 else 0.0
+        shown = ", ".join(f"{x:.4g}" for x in np.sort(others)[::-1][:5])
+        more = f" and {len(others) - 5} more" if len(others) > 5 else ""
+        notes.append(f"kept the largest of {n_comp} components (others: volumes {shown}{more}; "
+                     f"{100 * share:.2g}% of the total volume dropped)")
+        f = f[labels == keep]
+        v, f = _drop_unused(v, f)
+
+    diag = float(np.linalg.norm(np.ptp(v, axis=0)))
+    volume = float(signed_volumes(v - v.mean(axis=0), f).sum())
+    if not volume > _VOLUME_TOL * diag**3:
+        raise MeshQualityError(where, f"has zero or negative volume after repair ({volume:.3g})")
+    if not notes:
+        return mesh
+    return mesh.with_(vertices=v, faces=f, notes=mesh.notes + tuple(notes))
+
+
+def _drop_unused(v: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    used = np.zeros(len(v), dtype=bool)
+    used[f.ravel()] = True
+    if used.all():
+        return v, f
+    remap = np.cumsum(used) - 1
+    return v[used], remap[f]

@@ -1,0 +1,171 @@
+"""Closed surface through the points of a scanned grain (point cloud -> TriangleMesh).
+
+Assumption: the grain is **star-shaped about its volume centroid**, i.e. every ray from the
+centroid crosses the surface once. Then the surface is the graph of a radial function over the
+sphere, and triangulating the *directions* of the points seen from the centre (the convex hull
+of the unit vectors, which is a triangulation of the sphere) triangulates the surface: the mesh
+goes through every measured point, is closed, and cannot self-intersect.
+
+The centre is not known in advance: start at the mean of the points, triangulate, move the
+centre to the exact volume centroid of that mesh (signed tetrahedra), and repeat until it moves
+less than ``1e-9`` of the size of the cloud.
+
+When the assumption fails the triangulation zig-zags between the sheets of the surface. That is
+detected and reported as :class:`~grainshape.errors.StarShapeError`, naming the source and the
+share of bad triangles:
+
+* triangles that face the centre or pass through it (signed volume of the tetrahedron
+  ``(centre, a, b, c)`` <= 0; happens when the centre is outside the cloud);
+* "fold" triangles seen edge-on from the centre: the angle between the triangle's normal and
+  the ray from the centre to it exceeds ``max_fold_angle`` degrees (default 85). A star-shaped
+  surface sampled densely has nearly no such triangle (an ellipsoid 1:1:10 reaches 78 degrees),
+  whereas points of two sheets in about the same direction (a C shape, a torus) produce many;
+* points hidden behind another point in the same direction (dropped by the triangulation).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import ParameterError, StarShapeError
+from ..mesh import TriangleMesh
+from ._check import volume_centroid
+
+__all__ = ["surface_from_points"]
+
+_CENTRE_TOL = 1e-9  # relative to the bounding-box diagonal
+
+
+def _triangulate(points: np.ndarray, centre: np.ndarray, where: str):
+    """Faces (F, 3) of the star triangulation about ``centre``; also the indices of points used."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    d = points - centre
+    r = np.linalg.norm(d, axis=1)
+    u = d / r[:, None]
+    try:
+        hull = ConvexHull(u)
+    except (QhullError, ValueError) as exc:
+        raise StarShapeError(where, "the points are flat or collinear as seen from their centre; "
+                                    f"no closed surface through them ({str(exc).splitlines()[0]})") from exc
+    faces = hull.simplices.astype(np.int64)
+    normals = hull.equations[:, :3]
+    a, b, c = (u[faces[:, i]] for i in range(3))
+    flip = np.einsum("ij,ij->i", np.cross(b - a, c - a), normals) < 0
+    faces[flip] = faces[flip][:, ::-1]
+    # the centre is inside the direction hull iff every facet plane has the origin on its inner side
+    centre_inside = bool(np.all(hull.equations[:, 3] < 0))
+    return faces, centre_inside
+
+
+def surface_from_points(points, *, name: str = "", source: str = "", unit: str = "",
+                        max_iter: int = 20, max_fold_angle: float = 85.0,
+                        max_bad_fraction: float = 0.0) -> TriangleMesh:
+    """Closed triangle mesh through the points of a star-shaped grain.
+
+    Parameters
+    ----------
+    points : (N, 3) array_like
+        Points measured on the surface (N >= 4, finite). Exact duplicates are merged; points at
+        the centre are dropped (both with a note).
+    name, source, unit : str
+        Stored on the mesh; ``source`` (or ``name``) also starts error messages.
+    max_iter : int
+        Maximum number of centre updates (triangulate, move to the volume centroid).
+    max_fold_angle : float
+        Angle in degrees between a triangle normal and the ray from the centre above which the
+        triangle counts as a fold (a sign of a non-star-shaped grain). In (0, 90].
+    max_bad_fraction : float
+        Share of bad triangles (folds or facing the centre) tolerated, in [0, 1).
+
+    Returns
+    -------
+    TriangleMesh
+        Vertices: the points used (a subset of the input, in input order); faces outward;
+        ``notes`` says how the surface was made.
+
+    Raises
+    ------
+    ParameterError
+        ``points`` not an (N, 3) finite array with N >= 4, or a bad option.
+    StarShapeError
+        The grain is not star-shaped about its centroid (see the module docstring): the message
+        gives the share of bad triangles, or says that the centroid falls outside the points.
+    """
+    pts = np.asarray(points, dtype=np.float64)
+    if pts.ndim != 2 or pts.shape[1] != 3:
+        raise ParameterError(f"`points` must be an (N, 3) array, got shape {pts.shape}")
+    if not np.isfinite(pts).all():
+        raise ParameterError("`points` must be finite, got NaN or infinite coordinates")
+    if not (isinstance(max_iter, int | np.integer) and max_iter >= 1):
+        raise ParameterError(f"`max_iter` must be an integer >= 1, got {max_iter!r}")
+    if not 0 < max_fold_angle <= 90:
+        raise ParameterError(f"`max_fold_angle` must be in (0, 90] degrees, got {max_fold_angle!r}")
+    if not 0 <= max_bad_fraction < 1:
+        raise ParameterError(f"`max_bad_fraction` must be in [0, 1), got {max_bad_fraction!r}")
+    where = source or name or "<points>"
+    notes: list[str] = []
+    _, first = np.unique(pts, axis=0, return_index=True)
+    if len(first) < len(pts):
+        notes.append(f"merged {len(pts) - len(first)} duplicate points")
+        pts = pts[np.sort(first)]
+    if len(pts) < 4:
+        raise ParameterError(f"`points` must hold at least 4 distinct points, got {len(pts)}")
+    size = float(np.linalg.norm(np.ptp(pts, axis=0)))
+    centre = pts.mean(axis=0)
+    n_in = len(pts)
+
+    keep = np.ones(len(pts), dtype=bool)
+    converged, move, n_iter = False, np.inf, 0
+    for n_iter in range(1, max_iter + 1):  # noqa: B007  (a few centre updates, not a per-item loop)
+        keep = np.linalg.norm(pts - centre, axis=1) > _CENTRE_TOL * size
+        faces, inside = _triangulate(pts[keep], centre, where)
+        if not inside:
+            raise StarShapeError(where, "the centroid falls outside the points (no direction "
+                                        "surrounds it); the grain is not star-shaped about it")
+        _, new_centre = volume_centroid(pts[keep], faces)
+        move = float(np.linalg.norm(new_centre - centre))
+        centre = new_centre
+        if move < _CENTRE_TOL * size:
+            converged = True
+            break
+    # final triangulation about the final centre
+    keep = np.linalg.norm(pts - centre, axis=1) > _CENTRE_TOL * size
+    if (~keep).any():
+        notes.append(f"dropped {int((~keep).sum())} points at the centre")
+    used_pts = pts[keep]
+    faces, inside = _triangulate(used_pts, centre, where)
+    if not inside:
+        raise StarShapeError(where, "the centroid falls outside the points; the grain is not "
+                                    "star-shaped about it")
+
+    a, b, c = (used_pts[faces[:, i]] - centre for i in range(3))
+    normal = np.cross(b - a, c - a)
+    tet = np.einsum("ij,ij->i", a, normal)  # 6 x signed volume of (centre, a, b, c)
+    facing = tet <= 0
+    ray = (a + b + c) / 3.0
+    cos = tet / (np.linalg.norm(normal, axis=1) * np.linalg.norm(ray, axis=1) + 1e-300)
+    fold = cos < np.cos(np.radians(max_fold_angle))
+    bad = facing | fold
+    share = bad.mean()
+    used = np.zeros(len(used_pts), dtype=bool)
+    used[faces.ravel()] = True
+    hidden = int((~used).sum())
+    if share > max_bad_fraction or (max_bad_fraction == 0 and hidden):
+        detail = (f"{100 * share:.2f}% of {len(faces)} triangles are bad "
+                  f"({int(facing.sum())} face the centre, {int((fold & ~facing).sum())} are folds "
+                  f"seen at more than {max_fold_angle:g} degrees)")
+        if hidden:
+            detail += f", {hidden} points are hidden behind others"
+        raise StarShapeError(where, f"the points do not describe a star-shaped grain about its "
+                                    f"centroid: {detail}")
+    if hidden:
+        notes.append(f"dropped {hidden} points hidden behind others seen from the centre")
+    remap = np.cumsum(used) - 1
+    verts = used_pts[used]
+    faces = remap[faces]
+    it = f"{n_iter} centre iterations" if converged else (
+        f"centre not converged after {max_iter} iterations (last move {move / size:.2g} of the size)")
+    notes.append(f"surface triangulated from {n_in} points, star-shaped about the volume "
+                 f"centroid ({it})")
+    return TriangleMesh(verts, faces, name=name, unit=unit, source=source, notes=tuple(notes))
