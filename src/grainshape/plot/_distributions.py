@@ -1,0 +1,212 @@
+"""Distributions of grain descriptors: real against reconstructed (Fig. 6), against generated (Fig. 9)."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import numpy as np
+
+from ..errors import ParameterError
+from . import _style as st
+
+__all__ = ["reconstruction_distributions_figure", "generated_distributions_figure"]
+
+_KINDS = ("ecdf", "histogram")
+
+
+def _ecdf_xy(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Step coordinates of the empirical CDF: F jumps by 1/n at each sorted value."""
+    x = np.sort(values)
+    y = np.arange(1, len(x) + 1) / len(x)
+    return x, y
+
+
+def _draw(ax, values: np.ndarray, *, kind: str, bins, color, label: str, lw: float,
+          fill: bool = False):
+    if kind == "ecdf":
+        x, y = _ecdf_xy(values)
+        (line,) = ax.step(np.r_[x[0], x], np.r_[0.0, y], where="post", color=color,
+                          linewidth=lw, label=label)
+        return line
+    if fill:
+        _, _, patches = ax.hist(values, bins=bins, density=True, color=color, alpha=0.35,
+                                label=label)
+        return patches
+    _, _, patches = ax.hist(values, bins=bins, density=True, histtype="step", color=color,
+                            linewidth=lw, label=label)
+    return patches
+
+
+def _check_kind(kind):
+    if kind not in _KINDS:
+        raise ParameterError(f"`kind` must be one of {', '.join(_KINDS)}, got {kind!r}")
+
+
+def _threshold_label(t) -> str:
+    if isinstance(t, str):
+        return t
+    t = float(t)
+    return f"ε = {100.0 * t:g} %"
+
+
+def _panel_grid(fig, n: int):
+    ncols = min(n, 3)
+    nrows = -(-n // ncols)
+    gs = fig.add_gridspec(nrows, ncols)
+    return [fig.add_subplot(gs[i // ncols, i % ncols]) for i in range(n)]
+
+
+def reconstruction_distributions_figure(real, reconstructed, *,
+                                        descriptors=("area", "volume", "mean_radius"),
+                                        kind: str = "ecdf", bins="auto", unit: str = "",
+                                        fig=None):
+    """Descriptor distributions of the real grains and of their POD reconstructions.
+
+    One panel per descriptor; in each, the real distribution (black) and one curve per error
+    threshold of the reconstruction (paper Fig. 6).
+
+    Parameters
+    ----------
+    real : mapping of str to (G,) array
+        Descriptors of the real grains (e.g. ``ShapeDescriptors.table()``).
+    reconstructed : mapping of threshold to (mapping of str to (G',) array)
+        For each error threshold (a fraction such as 0.01, shown as "ε = 1 %", or a label string),
+        the descriptors of the grains reconstructed with the modes that reach it.
+    descriptors : sequence of str
+        Names to plot, keys of every mapping.
+    kind : {"ecdf", "histogram"}
+        Empirical cumulative distributions (step curves, exact) or density histograms.
+    bins : int, sequence or str
+        Histogram bins (numpy's rules), shared per panel; ignored for ECDFs.
+    unit : str
+        Length unit of the grains ("cm"): areas are labelled in unit², volumes in unit³.
+    fig : matplotlib.figure.Figure, optional
+        Figure to draw in (cleared first).
+
+    Returns
+    -------
+    fig : matplotlib.figure.Figure
+    axes : tuple of 2D axes
+        One per descriptor, in order.
+
+    Raises
+    ------
+    ParameterError
+        A descriptor is missing, arrays are not finite 1D, no threshold given, unknown ``kind``.
+    """
+    descriptors = st.check_descriptors(descriptors)
+    _check_kind(kind)
+    ref = st.as_table(real, "real", descriptors)
+    if not isinstance(reconstructed, Mapping) or not reconstructed:
+        raise ParameterError("`reconstructed` must be a non-empty mapping threshold -> "
+                             f"descriptors, got {type(reconstructed).__name__}")
+    rec = {}
+    for t, table in reconstructed.items():
+        if not isinstance(t, str):
+            try:
+                tf = float(t)
+            except (TypeError, ValueError) as exc:
+                raise ParameterError(f"`reconstructed` keys must be error thresholds, got {t!r}"
+                                     ) from exc
+            if not np.isfinite(tf) or not 0.0 <= tf <= 1.0:
+                raise ParameterError(f"`reconstructed` thresholds must be fractions in [0, 1], "
+                                     f"got {t!r}")
+        rec[t] = st.as_table(table, f"reconstructed[{t!r}]", descriptors)
+    order = sorted(rec, key=lambda t: (isinstance(t, str), t if not isinstance(t, str) else 0))
+    fig = st.new_figure((4.0 * min(len(descriptors), 3) + 0.5,
+                         3.5 * -(-len(descriptors) // 3)), fig=fig)
+    axes = _panel_grid(fig, len(descriptors))
+    for ax, name in zip(axes, descriptors, strict=True):
+        pooled = np.concatenate([ref[name]] + [rec[t][name] for t in order])
+        edges = np.histogram_bin_edges(pooled, bins=bins) if kind == "histogram" else None
+        _draw(ax, ref[name], kind=kind, bins=edges, color=st.REAL_COLOR,
+              label=f"real ({len(ref[name])})", lw=2.2, fill=True)
+        for i, t in enumerate(order):
+            _draw(ax, rec[t][name], kind=kind, bins=edges, color=st.CYCLE[i % len(st.CYCLE)],
+                  label=_threshold_label(t), lw=1.3)
+        st.style_axes(ax, xlabel=st.unit_label(name, unit),
+                      ylabel="cumulative fraction [-]" if kind == "ecdf" else "density",
+                      title=st.DESCRIPTORS.get(name, (name,))[0])
+        if kind == "ecdf":
+            ax.set_ylim(0.0, 1.02)
+    st.legend(axes[0], loc="best")
+    fig.suptitle("Real grains and POD reconstructions at several error thresholds",
+                 fontsize=st.font("title") + 1)
+    return fig, tuple(axes)
+
+
+def generated_distributions_figure(real, generated, *,
+                                   descriptors=("area", "volume", "mean_radius"),
+                                   kind: str = "histogram", bins="auto", ks=None, unit: str = "",
+                                   fig=None):
+    """Descriptor distributions of the real grains against a generated set (paper Fig. 9).
+
+    Parameters
+    ----------
+    real : mapping of str to (G,) array
+        Descriptors of the real grains.
+    generated : mapping of str to (n,) array
+        The same descriptors of the generated grains (e.g. 10,000 of them).
+    descriptors : sequence of str
+        Names to plot.
+    kind : {"histogram", "ecdf"}
+        Density histograms on shared bins (default) or empirical CDFs.
+    bins : int, sequence or str
+        Histogram bins (numpy's rules, computed on the real values), for ``kind="histogram"``.
+    ks : mapping of str to float, optional
+        A Kolmogorov-Smirnov result per descriptor (from ``grainshape.validate``), written in the
+        panel; this function computes no statistics itself.
+    unit : str
+        Length unit of the grains.
+    fig : matplotlib.figure.Figure, optional
+        Figure to draw in (cleared first).
+
+    Returns
+    -------
+    fig : matplotlib.figure.Figure
+    axes : tuple of 2D axes
+        One per descriptor.
+
+    Raises
+    ------
+    ParameterError
+        Missing descriptor, non-finite values, unknown ``kind``, a ``ks`` value that is not a number.
+    """
+    descriptors = st.check_descriptors(descriptors)
+    _check_kind(kind)
+    ref = st.as_table(real, "real", descriptors)
+    gen = st.as_table(generated, "generated", descriptors)
+    if ks is not None:
+        if not isinstance(ks, Mapping):
+            raise ParameterError(f"`ks` must be a mapping descriptor -> value, got "
+                                 f"{type(ks).__name__}")
+        for key, value in ks.items():
+            if not isinstance(value, (int, float, np.floating)) or not np.isfinite(value):
+                raise ParameterError(f"`ks[{key!r}]` must be a finite number, got {value!r}")
+    fig = st.new_figure((4.0 * min(len(descriptors), 3) + 0.5,
+                         3.5 * -(-len(descriptors) // 3)), fig=fig)
+    axes = _panel_grid(fig, len(descriptors))
+    for ax, name in zip(axes, descriptors, strict=True):
+        if kind == "histogram":
+            lo = min(ref[name].min(), np.quantile(gen[name], 0.001))
+            hi = max(ref[name].max(), np.quantile(gen[name], 0.999))
+            n_bins = len(np.histogram_bin_edges(ref[name], bins=bins)) - 1 \
+                if isinstance(bins, str) else bins
+            edges = np.histogram_bin_edges(ref[name], bins=n_bins, range=(lo, hi)) \
+                if np.ndim(n_bins) == 0 else np.asarray(n_bins, dtype=np.float64)
+        else:
+            edges = None
+        _draw(ax, ref[name], kind=kind, bins=edges, color=st.REAL_COLOR,
+              label=f"real ({len(ref[name])})", lw=2.2, fill=kind == "histogram")
+        _draw(ax, gen[name], kind=kind, bins=edges, color=st.GENERATED_COLOR,
+              label=f"generated ({len(gen[name]):,})", lw=1.6)
+        st.style_axes(ax, xlabel=st.unit_label(name, unit),
+                      ylabel="cumulative fraction [-]" if kind == "ecdf" else "density",
+                      title=st.DESCRIPTORS.get(name, (name,))[0])
+        if ks is not None and name in ks:
+            ax.text(0.97, 0.95, f"KS: {float(ks[name]):.3f}", transform=ax.transAxes,
+                    ha="right", va="top", fontsize=st.font("legend"),
+                    bbox={"boxstyle": "round,pad=0.3", "fc": "white", "ec": "#cccccc"})
+    st.legend(axes[0], loc="upper left")
+    fig.suptitle("Real and generated grains", fontsize=st.font("title") + 1)
+    return fig, tuple(axes)
