@@ -81,8 +81,8 @@ def real_spherical_harmonics(directions, degree: int) -> np.ndarray:
     big_l = _check_degree(degree)
     theta = np.arccos(np.clip(d[:, 2], -1.0, 1.0))
     phi = np.arctan2(d[:, 1], d[:, 0])
-    ls = np.concatenate([np.full(l + 1, l) for l in range(big_l + 1)])
-    ms = np.concatenate([np.arange(l + 1) for l in range(big_l + 1)])
+    ls = np.concatenate([np.full(deg + 1, deg) for deg in range(big_l + 1)])
+    ms = np.concatenate([np.arange(deg + 1) for deg in range(big_l + 1)])
     y = _complex_sh(ls[:, None], ms[:, None], theta[None, :], phi[None, :])  # (P, M)
     out = np.empty((len(d), (big_l + 1) ** 2))
     sign = np.where(ms % 2 == 0, 1.0, -1.0)[:, None]
