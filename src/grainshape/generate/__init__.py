@@ -1,0 +1,50 @@
+"""Generation of virtual grains: empirical marginals and copulas of the POD coefficients.
+
+* :class:`EmpiricalMarginal` -- "exact" (the discrete ECDF of the paper), "interpolated", "kde".
+* :class:`GaussianCopula` (the method), :class:`StudentTCopula`, :class:`IndependenceCopula`,
+  :class:`MultivariateNormalModel` (no copula, for comparison); :func:`nearest_correlation`.
+* :class:`GrainGenerator` -- fit on a :class:`~grainshape.pod.ShapeModel`, ``sample`` /
+  ``sample_iter`` (streaming, identical to one ``sample`` call), ``meshes``, ``save`` / ``load``;
+  :func:`open_generator` accepts a generator file or a shape-model file.
+"""
+
+from ._copulas import (
+    COPULAS,
+    GaussianCopula,
+    IndependenceCopula,
+    MultivariateNormalModel,
+    StudentTCopula,
+    kendall_tau_matrix,
+    nearest_correlation,
+    normal_scores,
+    pseudo_observations,
+)
+from ._generator import (
+    BATCH,
+    DEFAULT_FLOOR_FRACTION,
+    MAX_REJECTION,
+    GeneratedGrains,
+    GrainGenerator,
+    open_generator,
+)
+from ._marginals import MARGINAL_KINDS, EmpiricalMarginal
+
+__all__ = [
+    "EmpiricalMarginal",
+    "MARGINAL_KINDS",
+    "GaussianCopula",
+    "StudentTCopula",
+    "IndependenceCopula",
+    "MultivariateNormalModel",
+    "COPULAS",
+    "nearest_correlation",
+    "normal_scores",
+    "pseudo_observations",
+    "kendall_tau_matrix",
+    "GrainGenerator",
+    "GeneratedGrains",
+    "open_generator",
+    "DEFAULT_FLOOR_FRACTION",
+    "MAX_REJECTION",
+    "BATCH",
+]

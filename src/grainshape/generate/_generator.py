@@ -1,0 +1,505 @@
+"""The generator of virtual grains: marginals + dependence model of the POD coefficients.
+
+A fitted :class:`GrainGenerator` draws coefficient vectors ``a`` (n, k) -- uniforms from the copula
+turned into coefficients by the empirical marginals of the training coefficients, or directly from
+a multivariate normal -- and maps them to radial functions ``r = mean + a @ modes[:k]`` with
+:meth:`ShapeModel.reconstruct`.
+
+**Rejection.** Nothing in the statistical model forbids combinations of coefficients that give a
+negative radius (the surface would pass through the centre: not a grain). Every generated grain
+whose radii are not all finite and at least ``radius_floor`` is rejected and redrawn. The default
+floor is ``DEFAULT_FLOOR_FRACTION = 5 %`` of the smallest radius of the training grains (all of
+their directions): real ballast grains never come that close to their centroid (the smallest
+radius of a grain is about half its mean radius for crushed stones), so the floor removes only
+non-physical, nearly pinched shapes and does not truncate the distribution of plausible grains.
+The rejection rate is reported with every sample; above ``MAX_REJECTION = 99 %`` sampling stops
+with a :class:`~grainshape.errors.GrainshapeError`.
+
+**Reproducibility and streaming.** Candidates are drawn in batches of a fixed size
+(``BATCH = 2048``) from one ``numpy.random.Generator`` and the accepted grains are kept in drawing
+order. ``sample(n, seed)`` is therefore exactly the first ``n`` grains of the accepted stream, and
+``sample_iter(n, seed, chunk=c)`` yields the same stream cut into chunks: the concatenated chunks
+are identical to one ``sample(n, seed)`` call, whatever ``c``, and ``sample(n1, seed)`` is a
+prefix of ``sample(n2, seed)`` for ``n1 < n2``. Memory stays bounded by one chunk plus one batch.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import numbers
+import os
+import tempfile
+from collections.abc import Callable, Iterable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .._files import load_archive, save_archive
+from .._version import __version__
+from ..errors import GrainshapeError, ModelFileError, ParameterError
+from ._copulas import COPULAS
+from ._marginals import MARGINAL_KINDS, EmpiricalMarginal
+
+__all__ = ["GrainGenerator", "GeneratedGrains", "open_generator", "DEFAULT_FLOOR_FRACTION"]
+
+DEFAULT_FLOOR_FRACTION = 0.05
+MAX_REJECTION = 0.99
+BATCH = 2048
+_KIND = "grain-generator"
+_FORMAT_VERSION = 1
+_MODEL_ATTRS = ("mean_", "modes_", "coefficients_", "eigenvalues_", "reconstruct")
+
+
+def _check_positive_int(value, name: str) -> int:
+    if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Integral):
+        raise ParameterError(f"`{name}` must be a positive integer, got {value!r}")
+    if value <= 0:
+        raise ParameterError(f"`{name}` must be a positive integer, got {value!r}")
+    return int(value)
+
+
+def _model_fingerprint(model) -> str:
+    h = hashlib.sha256()
+    for name in ("mean_", "modes_", "coefficients_"):
+        a = np.ascontiguousarray(getattr(model, name), dtype=np.float64)
+        h.update(name.encode())
+        h.update(str(a.shape).encode())
+        h.update(a.tobytes())
+    return h.hexdigest()
+
+
+@dataclass(frozen=True, eq=False)
+class GeneratedGrains:
+    """A set (or a streamed chunk) of generated grains.
+
+    Attributes
+    ----------
+    radii : (n, M) float64 array
+        Radial distances along the model's directions (read-only).
+    coefficients : (n, k) float64 array
+        Their POD coefficients (first ``k`` modes).
+    rejection_rate : float
+        Share of drawn candidates rejected (radius under the floor or not finite), counted up to
+        the last grain of this set.
+    n_drawn : int
+        Candidates drawn up to the last grain of this set (accepted + rejected).
+    seed : int or None
+        Entropy of the seed sequence of the generator used (reproduces the set with
+        ``sample(n, seed)`` when the generator was created from that seed and not advanced).
+    rng_state : dict
+        ``bit_generator.state`` of the random generator before the draw (reproduces the set
+        exactly in all cases).
+    radius_floor : float
+        The rejection threshold used.
+    first_index : int
+        Index of the first grain in the whole stream (0 for :meth:`GrainGenerator.sample`).
+    unit : str
+        Length unit of the radii.
+    settings : dict
+        Generator settings (copula, marginal, n_modes).
+    """
+
+    radii: np.ndarray
+    coefficients: np.ndarray
+    rejection_rate: float
+    n_drawn: int
+    seed: int | None
+    rng_state: dict = field(repr=False)
+    radius_floor: float
+    first_index: int = 0
+    unit: str = ""
+    settings: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        for name in ("radii", "coefficients"):
+            a = np.ascontiguousarray(getattr(self, name), dtype=np.float64)
+            a.setflags(write=False)
+            object.__setattr__(self, name, a)
+
+    def __len__(self) -> int:
+        return len(self.radii)
+
+    @property
+    def names(self) -> list[str]:
+        """``grain_00000``, ``grain_00001``... (numbered from :attr:`first_index`)."""
+        return [f"grain_{self.first_index + i:05d}" for i in range(len(self.radii))]
+
+    def to_dict(self) -> dict:
+        """Summary for JSON (no arrays)."""
+        return {"n": len(self), "n_modes": int(self.coefficients.shape[1]),
+                "n_directions": int(self.radii.shape[1]), "rejection_rate": self.rejection_rate,
+                "n_drawn": self.n_drawn, "seed": self.seed, "radius_floor": self.radius_floor,
+                "first_index": self.first_index, "unit": self.unit, "settings": dict(self.settings)}
+
+
+class GrainGenerator:
+    """Generator of virtual grains statistically equivalent to the training grains of a model.
+
+    Parameters
+    ----------
+    model : ShapeModel
+        A fitted shape model (``mean_ (M,)``, ``modes_ (K, M)``, ``coefficients_ (G, K)`` with
+        ``G >= 3``, ``reconstruct``).
+    copula : {"gaussian", "student-t", "independent", "normal"}
+        Dependence model of the coefficients. ``"normal"`` draws the coefficients from a
+        multivariate normal with their mean and covariance (no copula, normal marginals:
+        ``marginal`` is then ignored).
+    marginal : {"exact", "interpolated", "kde"}
+        Marginal distribution of each coefficient (see :mod:`grainshape.generate._marginals`).
+    n_modes : int, optional
+        Number ``k`` of modes whose coefficients are generated (the others are zero). Default: all
+        ``K`` (the paper keeps all modes: zero POD error).
+    radius_floor : float, optional
+        Grains with any radius below it are rejected. Default: ``DEFAULT_FLOOR_FRACTION`` (5 %) of
+        the smallest training radius.
+
+    Attributes
+    ----------
+    radius_floor_ : float
+        The floor in use.
+    training_min_radius_ : float
+        Smallest radius of the training grains.
+    marginals_ : EmpiricalMarginal or None
+        Column-wise marginals of the ``k`` coefficients (None for ``copula="normal"``).
+    dependence_ : copula or MultivariateNormalModel
+    """
+
+    def __init__(self, model, *, copula: str = "gaussian", marginal: str = "exact",
+                 n_modes: int | None = None, radius_floor: float | None = None):
+        missing = [a for a in _MODEL_ATTRS if not hasattr(model, a)]
+        if missing:
+            raise ParameterError(f"`model` must be a fitted ShapeModel, got {type(model).__name__} "
+                                 f"without {missing}")
+        coeffs = np.asarray(model.coefficients_, dtype=np.float64)
+        if coeffs.ndim != 2:
+            raise ParameterError(f"`model.coefficients_` must be a (G, K) array, got shape {coeffs.shape}")
+        g, k_all = coeffs.shape
+        if g < 3:
+            raise ParameterError(f"`model` must be fitted on at least 3 grains to model the "
+                                 f"distribution of its coefficients, got {g}")
+        if copula not in COPULAS:
+            raise ParameterError(f"`copula` must be one of {tuple(COPULAS)}, got {copula!r}")
+        if marginal not in MARGINAL_KINDS:
+            raise ParameterError(f"`marginal` must be one of {MARGINAL_KINDS}, got {marginal!r}")
+        if n_modes is None:
+            n_modes = k_all
+        elif (isinstance(n_modes, bool | np.bool_) or not isinstance(n_modes, numbers.Integral)
+              or not 1 <= n_modes <= k_all):
+            raise ParameterError(f"`n_modes` must be an integer between 1 and {k_all} (the model's "
+                                 f"modes), got {n_modes!r}")
+        self.model = model
+        self.copula = copula
+        self.marginal = marginal
+        self.n_modes = int(n_modes)
+        self.radius_floor = radius_floor
+        train = np.asarray(model.reconstruct(coeffs), dtype=np.float64)
+        self.training_min_radius_ = float(train.min())
+        if radius_floor is None:
+            self.radius_floor_ = max(DEFAULT_FLOOR_FRACTION * self.training_min_radius_, 0.0)
+        else:
+            if isinstance(radius_floor, bool) or not isinstance(radius_floor, numbers.Real):
+                raise ParameterError(f"`radius_floor` must be a non-negative number, got {radius_floor!r}")
+            if not np.isfinite(radius_floor) or radius_floor < 0:
+                raise ParameterError(f"`radius_floor` must be a non-negative number, got {radius_floor!r}")
+            self.radius_floor_ = float(radius_floor)
+        self.marginals_ = None
+        self.dependence_ = None
+
+    def __repr__(self) -> str:
+        state = "fitted" if self.dependence_ is not None else "not fitted"
+        return (f"GrainGenerator(copula={self.copula!r}, marginal={self.marginal!r}, "
+                f"n_modes={self.n_modes}, radius_floor={self.radius_floor_:.4g}, {state})")
+
+    # ------------------------------------------------------------------ fitting
+    @property
+    def settings(self) -> dict:
+        return {"copula": self.copula, "marginal": self.marginal, "n_modes": self.n_modes,
+                "radius_floor": self.radius_floor_}
+
+    def _training(self) -> np.ndarray:
+        return np.asarray(self.model.coefficients_, dtype=np.float64)[:, :self.n_modes]
+
+    def fit(self) -> GrainGenerator:
+        """Fit the marginals and the dependence model on the model's coefficients; returns self."""
+        c = self._training()
+        self.dependence_ = COPULAS[self.copula]().fit(c)
+        self.marginals_ = (None if self.copula == "normal"
+                           else EmpiricalMarginal(c, kind=self.marginal))
+        return self
+
+    def _check_fitted(self) -> None:
+        if self.dependence_ is None:
+            raise ParameterError("this GrainGenerator is not fitted yet; call fit() first")
+
+    # ------------------------------------------------------------------ sampling
+    def _candidates(self, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+        if self.marginals_ is None:
+            coeffs = self.dependence_.sample(BATCH, rng)
+        else:
+            coeffs = self.marginals_.ppf(self.dependence_.sample(BATCH, rng))
+        radii = np.asarray(self.model.reconstruct(coeffs), dtype=np.float64)
+        return coeffs, radii
+
+    def _accept(self, radii: np.ndarray) -> np.ndarray:
+        with np.errstate(invalid="ignore"):
+            return np.all(np.isfinite(radii) & (radii > 0) & (radii >= self.radius_floor_), axis=1)
+
+    def _stream(self, n: int, rng: np.random.Generator, chunk: int, max_rounds: int | None
+                ) -> Iterator[tuple[np.ndarray, np.ndarray, int]]:
+        """Yield ``(radii, coefficients, n_drawn_so_far)`` chunks of accepted grains, ``n`` in all."""
+        accepted = 0
+        drawn = 0
+        rounds = 0
+        valid_in_batches = 0  # every valid candidate of the drawn batches (rate estimate)
+        buf_r: list[np.ndarray] = []
+        buf_c: list[np.ndarray] = []
+        buffered = 0
+        while accepted < n:
+            if max_rounds is not None and rounds >= max_rounds:
+                raise GrainshapeError(
+                    f"sampling stopped after `max_rounds`={max_rounds} batches of {BATCH} candidates: "
+                    f"{accepted} of {n} grains accepted (rejection rate "
+                    f"{1 - accepted / max(drawn, 1):.1%}); raise max_rounds"
+                )
+            coeffs, radii = self._candidates(rng)
+            rounds += 1
+            idx = np.flatnonzero(self._accept(radii))
+            valid_in_batches += len(idx)
+            before = drawn
+            need = n - accepted
+            if len(idx) >= need:
+                idx = idx[:need]
+                drawn += int(idx[-1]) + 1
+            else:
+                drawn += BATCH
+            accepted += len(idx)
+            rate = 1.0 - valid_in_batches / (rounds * BATCH)
+            if rate > MAX_REJECTION:
+                raise GrainshapeError(
+                    f"{rate:.2%} of {rounds * BATCH} generated candidates were rejected "
+                    f"(a radius below radius_floor={self.radius_floor_:.4g} {self._unit()} or not "
+                    f"finite): the {self.copula}/{self.marginal} model with {self.n_modes} modes "
+                    "does not produce valid grains; lower radius_floor, use fewer modes or "
+                    "another marginal"
+                )
+            # Emit full chunks in stream order, cutting the accepted candidates of this batch.
+            r_ok, c_ok = radii[idx], coeffs[idx]
+            start = 0
+            while start < len(idx):
+                take = min(chunk - buffered, len(idx) - start)
+                buf_r.append(r_ok[start:start + take])
+                buf_c.append(c_ok[start:start + take])
+                buffered += take
+                start += take
+                if buffered == chunk or (accepted == n and start == len(idx)):
+                    # n_drawn counted up to the last grain of this chunk.
+                    yield (np.concatenate(buf_r), np.concatenate(buf_c),
+                           before + int(idx[start - 1]) + 1)
+                    buf_r, buf_c, buffered = [], [], 0
+
+    def _unit(self) -> str:
+        return str(getattr(self.model, "unit_", "") or "")
+
+    @staticmethod
+    def _seed_info(rng: np.random.Generator) -> tuple[int | None, dict]:
+        seq = getattr(rng.bit_generator, "seed_seq", None)
+        entropy = getattr(seq, "entropy", None)
+        seed = int(entropy) if isinstance(entropy, numbers.Integral) else None
+        return seed, rng.bit_generator.state
+
+    def sample(self, n: int, rng=None, *, max_rounds: int | None = None) -> GeneratedGrains:
+        """Draw ``n`` valid grains.
+
+        Parameters
+        ----------
+        n : int
+            Number of grains, positive.
+        rng : int, numpy.random.Generator or None
+            Seed or generator (same seed, same grains).
+        max_rounds : int, optional
+            Give up (:class:`GrainshapeError`) after this many batches of ``BATCH`` candidates.
+            Default: no cap besides the rejection-rate limit (99 %).
+
+        Returns
+        -------
+        GeneratedGrains
+            ``radii (n, M)``, ``coefficients (n, k)``, rejection rate, seed information.
+        """
+        self._check_fitted()
+        n = _check_positive_int(n, "n")
+        if max_rounds is not None:
+            max_rounds = _check_positive_int(max_rounds, "max_rounds")
+        rng = np.random.default_rng(rng)
+        seed, state = self._seed_info(rng)
+        radii, coeffs, drawn = next(self._stream(n, rng, n, max_rounds))
+        return GeneratedGrains(radii=radii, coefficients=coeffs, rejection_rate=1.0 - n / drawn,
+                               n_drawn=drawn, seed=seed, rng_state=state,
+                               radius_floor=self.radius_floor_, unit=self._unit(),
+                               settings=self.settings)
+
+    def sample_iter(self, n: int, rng=None, *, chunk: int = 10000,
+                    max_rounds: int | None = None) -> Iterator[GeneratedGrains]:
+        """Stream ``n`` grains in chunks of ``chunk`` (the last may be shorter).
+
+        The concatenation of the chunks is identical to ``sample(n, rng)`` for the same seed (see
+        the module documentation); memory is bounded by one chunk. Each chunk's
+        ``rejection_rate`` and ``n_drawn`` are cumulative up to its last grain, and its
+        ``first_index`` numbers it in the stream.
+        """
+        self._check_fitted()
+        n = _check_positive_int(n, "n")
+        chunk = _check_positive_int(chunk, "chunk")
+        if max_rounds is not None:
+            max_rounds = _check_positive_int(max_rounds, "max_rounds")
+        rng = np.random.default_rng(rng)
+        seed, state = self._seed_info(rng)
+        first = 0
+        for radii, coeffs, drawn in self._stream(n, rng, chunk, max_rounds):
+            yield GeneratedGrains(radii=radii, coefficients=coeffs,
+                                  rejection_rate=1.0 - (first + len(radii)) / drawn, n_drawn=drawn,
+                                  seed=seed, rng_state=state, radius_floor=self.radius_floor_,
+                                  first_index=first, unit=self._unit(), settings=self.settings)
+            first += len(radii)
+
+    # ------------------------------------------------------------------ meshes
+    def meshes(self, generated: GeneratedGrains, *,
+               progress: Callable[[Iterable], Iterable] | None = None) -> list:
+        """Triangle meshes of generated grains (:func:`grainshape.radial.radial_mesh`).
+
+        Names are ``grain_00000``... numbered from ``generated.first_index``; unit is the model's.
+
+        Returns
+        -------
+        list of TriangleMesh
+        """
+        from ..radial import radial_mesh
+
+        if not isinstance(generated, GeneratedGrains):
+            raise ParameterError(f"`generated` must be GeneratedGrains, got {type(generated).__name__}")
+        ds = getattr(self.model, "directions_", None)
+        if ds is None:
+            raise ParameterError("the model has no direction set (it was fitted on a bare radii "
+                                 "array), so generated grains cannot be meshed")
+        if generated.radii.shape[1] != len(ds.directions):
+            raise ParameterError(f"`generated` has {generated.radii.shape[1]} directions, the "
+                                 f"model {len(ds.directions)}")
+        items: Iterable = range(len(generated))
+        if progress is not None:
+            items = progress(items)
+        names = generated.names
+        unit = self._unit()
+        out = []
+        for i in items:
+            mesh = radial_mesh(generated.radii[i], ds, name=names[i])
+            out.append(mesh.with_(unit=unit or mesh.unit, source="generated"))
+        return out
+
+    # ------------------------------------------------------------------ persistence
+    def save(self, path: str | os.PathLike) -> Path:
+        """Write the fitted generator, with its shape model embedded, to one ``.npz`` archive.
+
+        ``kind="grain-generator"``, ``format_version=1``; written atomically. The model is stored as
+        the bytes of its own archive (``ShapeModel.save``), so the file is self-contained.
+        """
+        self._check_fitted()
+        if not hasattr(self.model, "save"):
+            raise ParameterError(f"the model ({type(self.model).__name__}) cannot be saved")
+        with tempfile.TemporaryDirectory(prefix="grainshape-gen-") as tmp:
+            model_path = Path(tmp) / "model.npz"
+            self.model.save(model_path)
+            model_bytes = np.frombuffer(model_path.read_bytes(), dtype=np.uint8)
+        arrays = {"model_file": model_bytes}
+        arrays.update({f"dep_{k}": np.asarray(v) for k, v in self.dependence_.to_arrays().items()})
+        meta = {"copula": self.copula, "marginal": self.marginal, "n_modes": self.n_modes,
+                "radius_floor": self.radius_floor, "radius_floor_used": self.radius_floor_,
+                "model_fingerprint": _model_fingerprint(self.model),
+                "grainshape_version": __version__}
+        return save_archive(path, kind=_KIND, format_version=_FORMAT_VERSION, arrays=arrays,
+                            meta=meta)
+
+    @classmethod
+    def load(cls, path: str | os.PathLike, model=None) -> GrainGenerator:
+        """Read a generator written by :meth:`save`.
+
+        Parameters
+        ----------
+        path : path-like
+        model : ShapeModel, optional
+            Use this model instead of the embedded one; it must be the model the generator was
+            fitted on (checked by a fingerprint of its arrays).
+
+        Raises
+        ------
+        ModelFileError
+            Missing, truncated, corrupt or foreign file, newer format, missing arrays, an embedded
+            model that cannot be read, or a ``model`` that is not the one of the file.
+        """
+        arrays, meta, _ = load_archive(path, kind=_KIND, max_version=_FORMAT_VERSION)
+        try:
+            copula = str(meta["copula"])
+            marginal = str(meta["marginal"])
+            n_modes = int(meta["n_modes"])
+            floor = meta["radius_floor"]
+            fingerprint = str(meta["model_fingerprint"])
+            dep_arrays = {k[4:]: v for k, v in arrays.items() if k.startswith("dep_")}
+            model_bytes = arrays["model_file"]
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ModelFileError(path, f"grain generator file lacks or has invalid entries ({exc})"
+                                 ) from None
+        if copula not in COPULAS or marginal not in MARGINAL_KINDS:
+            raise ModelFileError(path, f"grain generator file names an unknown copula {copula!r} "
+                                       f"or marginal {marginal!r}")
+        if model is None:
+            from ..pod import ShapeModel
+
+            with tempfile.TemporaryDirectory(prefix="grainshape-gen-") as tmp:
+                model_path = Path(tmp) / "model.npz"
+                model_path.write_bytes(np.asarray(model_bytes, dtype=np.uint8).tobytes())
+                try:
+                    model = ShapeModel.load(model_path)
+                except ModelFileError as exc:
+                    raise ModelFileError(path, f"embedded shape model: {exc.problem}") from None
+        if _model_fingerprint(model) != fingerprint:
+            raise ModelFileError(path, "was fitted on a different shape model than the one given")
+        try:
+            gen = cls(model, copula=copula, marginal=marginal, n_modes=n_modes,
+                      radius_floor=None if floor is None else float(floor))
+            dep = COPULAS[copula].from_arrays(dep_arrays)
+        except (KeyError, TypeError, ValueError, np.linalg.LinAlgError) as exc:
+            raise ModelFileError(path, f"grain generator file has invalid contents ({exc})") from None
+        if dep.dim_ != n_modes:
+            raise ModelFileError(path, f"grain generator file has a {copula} model of dimension "
+                                       f"{dep.dim_} for {n_modes} modes")
+        gen.dependence_ = dep
+        gen.marginals_ = (None if copula == "normal"
+                          else EmpiricalMarginal(gen._training(), kind=marginal))
+        return gen
+
+
+def open_generator(path: str | os.PathLike, **options) -> GrainGenerator:
+    """A fitted generator from a grain-generator file, or from a shape-model file.
+
+    A generator file is loaded as saved (``options`` must then be empty); a shape model file gives
+    ``GrainGenerator(model, **options).fit()``.
+
+    Raises
+    ------
+    ModelFileError
+        The file is neither (the message says what it is).
+    ParameterError
+        Options given with a generator file, or invalid options.
+    """
+    try:
+        gen = GrainGenerator.load(path)
+    except ModelFileError as exc:
+        if "'shape-model' file" not in exc.problem:
+            raise
+    else:
+        if options:
+            raise ParameterError(f"{os.fspath(path)} is a saved generator: its settings are fixed, "
+                                 f"got options {sorted(options)}")
+        return gen
+    from ..pod import ShapeModel
+
+    return GrainGenerator(ShapeModel.load(path), **options).fit()
