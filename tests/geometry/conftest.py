@@ -2,16 +2,12 @@
 
 from __future__ import annotations
 
-import os
-from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
 from grainshape import TriangleMesh
-
-SHARED_STONES = Path("/work/shared/data/stones-epfl-132")
 
 
 def box_mesh(sides, rotation=None, shift=(0.0, 0.0, 0.0)) -> TriangleMesh:
@@ -104,29 +100,22 @@ def direction_set(m: int):
     return SimpleNamespace(directions=d, faces=faces, weights=w)
 
 
-def _load_stones(n: int) -> list[TriangleMesh]:
-    try:
-        from grainshape.datasets import stones
-    except ImportError:
-        stones = None
-    if stones is not None:
-        return list(stones()[:n])
-    if not SHARED_STONES.is_dir():
-        pytest.skip("grainshape.datasets.stones() not available and no shared stone folder")
-    import trimesh
+def ellipsoid_area(a: float, b: float, c: float) -> float:
+    """Exact area (Legendre's elliptic-integral formula), a > b > c."""
+    from scipy.special import ellipeinc, ellipkinc
 
-    out = []
-    for path in sorted(SHARED_STONES.glob("*.obj"))[:n]:
-        t = trimesh.load(os.fspath(path), process=False, force="mesh")
-        out.append(TriangleMesh(t.vertices, t.faces, name=path.stem, unit="cm",
-                                source=os.fspath(path)))
-    return out
+    phi = np.arccos(c / a)
+    m = a * a * (b * b - c * c) / (b * b * (a * a - c * c))
+    return 2 * np.pi * c * c + 2 * np.pi * a * b / np.sin(phi) * (
+        ellipeinc(phi, m) * np.sin(phi) ** 2 + ellipkinc(phi, m) * np.cos(phi) ** 2)
 
 
 @pytest.fixture(scope="session")
 def stones12() -> list[TriangleMesh]:
-    """The first 12 real stones (embedded dataset when available)."""
-    return _load_stones(12)
+    """The first 12 real stones of the embedded dataset."""
+    from grainshape.datasets import stones
+
+    return list(stones()[:12])
 
 
 @pytest.fixture(scope="session")
@@ -140,4 +129,5 @@ def shapes() -> SimpleNamespace:
     return SimpleNamespace(box=box_mesh, tetra=tetra_mesh, dented_cube=dented_cube,
                            random_rotation=random_rotation,
                            rotation_from_quaternion=rotation_from_quaternion,
-                           irregular=irregular_grain, direction_set=direction_set)
+                           irregular=irregular_grain, direction_set=direction_set,
+                           ellipsoid_area=ellipsoid_area)

@@ -75,7 +75,7 @@ def test_octahedron_closed_form():
     np.testing.assert_allclose(p.inertia[0], 4 / 15 * np.eye(3), rtol=1e-14, atol=1e-15)
 
 
-def test_sphere_and_ellipsoid_converge_to_closed_forms(unit_sphere, ellipsoid):
+def test_sphere_and_ellipsoid_converge_to_closed_forms(unit_sphere, ellipsoid, shapes):
     s = mass_properties(unit_sphere)
     np.testing.assert_allclose(s.volume, [4 / 3 * np.pi], rtol=1e-3)
     np.testing.assert_allclose(s.area, [4 * np.pi], rtol=1e-3)
@@ -89,25 +89,15 @@ def test_sphere_and_ellipsoid_converge_to_closed_forms(unit_sphere, ellipsoid):
                                [(b * b + c * c) / 5, (a * a + c * c) / 5, (a * a + b * b) / 5],
                                rtol=3e-3)
     np.testing.assert_allclose(e.centroid, 0.0, atol=1e-12)
-    np.testing.assert_allclose(e.area, [ellipsoid_area(a, b, c)], rtol=3e-3)
+    np.testing.assert_allclose(e.area, [shapes.ellipsoid_area(a, b, c)], rtol=3e-3)
 
 
-def ellipsoid_area(a: float, b: float, c: float) -> float:
-    """Exact area (Legendre's elliptic-integral formula), a > b > c."""
-    from scipy.special import ellipeinc, ellipkinc
-
-    phi = np.arccos(c / a)
-    m = a * a * (b * b - c * c) / (b * b * (a * a - c * c))
-    return 2 * np.pi * c * c + 2 * np.pi * a * b / np.sin(phi) * (
-        ellipeinc(phi, m) * np.sin(phi) ** 2 + ellipkinc(phi, m) * np.cos(phi) ** 2)
-
-
-def test_ellipsoid_area_formula_against_knud_thomsen():
+def test_ellipsoid_area_formula_against_knud_thomsen(shapes):
     # Knud Thomsen's approximation is within 1.1 %: checks the exact formula used above.
     a, b, c, p = 3.0, 2.0, 1.0, 1.6075
     approx = 4 * np.pi * (((a * b) ** p + (a * c) ** p + (b * c) ** p) / 3) ** (1 / p)
-    assert abs(ellipsoid_area(a, b, c) / approx - 1) < 0.011
-    assert ellipsoid_area(1.0 + 1e-9, 1.0, 1.0 - 1e-9) == pytest.approx(4 * np.pi, rel=1e-6)
+    assert abs(shapes.ellipsoid_area(a, b, c) / approx - 1) < 0.011
+    assert shapes.ellipsoid_area(1.0 + 1e-9, 1.0, 1.0 - 1e-9) == pytest.approx(4 * np.pi, rel=1e-6)
 
 
 def test_matches_trimesh_on_real_stones(stones12):

@@ -237,9 +237,10 @@ def radial_properties(radii: np.ndarray, directions, *,
         raise ParameterError(f"`radii` must be a (G, M) array with G >= 1 and M >= 4, got "
                              f"shape {np.shape(radii)}")
     if not (np.isfinite(r).all() and (r > 0).all()):
-        raise ParameterError("`radii` must be finite and positive, got "
-                             f"min {np.nanmin(r):.6g} and {np.count_nonzero(~np.isfinite(r))} "
-                             "non-finite values")
+        finite = np.isfinite(r)
+        raise ParameterError(
+            f"`radii` must be finite and positive, got {np.count_nonzero(~finite)} non-finite "
+            f"and {np.count_nonzero(finite & (r <= 0))} non-positive values")
     d, f, w = _direction_arrays(directions, r.shape[1])
     vertices = r[:, :, None] * d[None]                               # (G, M, 3)
     mass = shared_mass_properties(vertices, f)
