@@ -1,0 +1,581 @@
+"""The ``grainshape`` command line: thin layer over :mod:`grainshape.workflow`.
+
+Exit codes: 0 success, 1 failure (bad input, some grains unreadable, ...), 2 usage error.
+Errors are printed in one line without a traceback unless ``--debug`` is given.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import textwrap
+from collections.abc import Callable, Iterable, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from ._version import __version__
+from .errors import GrainshapeError, ParameterError
+
+__all__ = ["main", "build_parser"]
+
+
+class _UsageError(Exception):
+    pass
+
+
+class _Parser(argparse.ArgumentParser):
+    """ArgumentParser that raises instead of exiting, so main() controls the exit code."""
+
+    def error(self, message):  # noqa: D102 - argparse API
+        raise _UsageError(f"{self.prog}: {message}")
+
+
+_FORMATTER = argparse.RawDescriptionHelpFormatter
+
+
+def _examples(text: str) -> str:
+    return "examples:\n" + textwrap.indent(textwrap.dedent(text).strip(), "  ")
+
+
+def _add_common(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("general options")
+    g.add_argument("--config", metavar="FILE",
+                   help="read options from this TOML file (table named after the command); "
+                        "command-line options win")
+    g.add_argument("-q", "--quiet", action="store_true", help="print only errors")
+    g.add_argument("-v", "--verbose", action="store_true", help="print more details")
+    g.add_argument("--debug", action="store_true", help="show tracebacks of errors")
+
+
+def _add_analysis_options(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("analysis options")
+    g.add_argument("--directions", type=int, metavar="M",
+                   help="number of directions of the uniform basis B2 (default 500)")
+    g.add_argument("--scale", type=float, metavar="S",
+                   help="multiply coordinates by S (e.g. 0.1 for mm -> cm; default 1)")
+    g.add_argument("--unit", metavar="U", help="length unit of the (scaled) coordinates, e.g. cm")
+    g.add_argument("--path", choices=("two-stage", "direct"),
+                   help="radial sampling: 'two-stage' = constant-step B1 then interpolation onto B2 "
+                        "(the method, default); 'direct' = rays along B2")
+    g.add_argument("--uncentered", action="store_true",
+                   help="POD of the raw radii instead of the centred ones")
+    g.add_argument("--strict", action="store_true",
+                   help="stop at the first unreadable grain instead of reporting it and going on")
+    g.add_argument("--jobs", type=int, metavar="N", help="worker processes for per-grain work")
+    g.add_argument("--scheduler", metavar="S",
+                   help="'dask' for a local Dask cluster, or 'dask:tcp://host:port' for an existing one")
+
+
+def _add_generate_options(p: argparse.ArgumentParser, *, count_default: str) -> None:
+    g = p.add_argument_group("generation options")
+    g.add_argument("--count", type=int, metavar="N", help=f"number of grains ({count_default})")
+    g.add_argument("--seed", type=int, metavar="S", help="random seed (default 0); same seed, same grains")
+    g.add_argument("--copula", choices=("gaussian", "student-t", "independent", "normal"),
+                   help="dependence model of the POD coefficients (default gaussian, the method)")
+    g.add_argument("--marginal", choices=("exact", "interpolated", "kde"),
+                   help="marginal law of each coefficient (default exact empirical CDF, the method)")
+    g.add_argument("--modes", type=int, metavar="K", help="use the first K modes (default all)")
+
+
+def _add_export_options(p: argparse.ArgumentParser, *, default: str) -> None:
+    g = p.add_argument_group("export options")
+    g.add_argument("--format", dest="format",
+                   choices=("stl", "obj", "ply", "yade", "lmgc90", "none"),
+                   help=f"output format of the grains (default {default})")
+    g.add_argument("--max-vertices", type=int, metavar="N",
+                   help="reduce each exported grain to at most N vertices (polyhedral DEM contact "
+                        "costs with every vertex)")
+    g.add_argument("--convex", action="store_true",
+                   help="export the convex hull of each grain (volume change reported)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog="grainshape",
+        formatter_class=_FORMATTER,
+        description="Characterize the 3D shape of real grains from their scans (POD of radial "
+                    "functions) and generate statistically equivalent virtual grains for DEM codes.",
+        epilog=_examples("""
+            grainshape demo --output results          # the whole method on the embedded 132 stones
+            grainshape analyze scans/*.stl --output study --unit mm
+            grainshape generate study/model.npz --count 10000 --seed 1 --format yade --output gen
+            grainshape validate study --generated gen --output val
+            grainshape report study --output study/report.html
+        """),
+    )
+    parser.add_argument("--version", action="version", version=f"grainshape {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+
+    p = sub.add_parser(
+        "analyze", formatter_class=_FORMATTER,
+        help="scans -> measured, aligned grains -> radial dataset -> shape model",
+        description="Read grains (meshes or point clouds), measure them exactly, align them on their "
+                    "principal axes, sample their radial function, fit the POD shape model and test "
+                    "its reconstructions.",
+        epilog=_examples("""
+            grainshape analyze scans/ --output study
+            grainshape analyze 'scans/**/*.ply' --output study --scale 0.1 --unit cm --directions 2000
+            grainshape analyze --embedded --output study       # the embedded 132 stones
+        """),
+    )
+    p.add_argument("inputs", nargs="*", metavar="INPUT", help="files, folders or glob patterns")
+    p.add_argument("--embedded", action="store_true", help="analyze the embedded 132 stones")
+    p.add_argument("-o", "--output", metavar="DIR", help="output folder (required)")
+    _add_analysis_options(p)
+    _add_common(p)
+
+    p = sub.add_parser(
+        "generate", formatter_class=_FORMATTER,
+        help="shape model -> N virtual grains in a chosen format",
+        description="Fit the statistical model of the POD coefficients (empirical marginals and a "
+                    "copula) and sample virtual grains. MODEL is a model.npz or generator.npz file "
+                    "(or an analysis folder that holds one).",
+        epilog=_examples("""
+            grainshape generate study/model.npz --count 1000 --seed 7 --output gen --format stl
+            grainshape generate study --count 300 --format yade --max-vertices 64 --output dem
+            grainshape generate study --count 1000000 --format none --output big   # properties only
+        """),
+    )
+    p.add_argument("model", metavar="MODEL", help="model.npz, generator.npz, or a folder holding one")
+    p.add_argument("-o", "--output", metavar="DIR", help="output folder (required)")
+    _add_generate_options(p, count_default="default 1000")
+    _add_export_options(p, default="stl")
+    p.add_argument("--jobs", type=int, metavar="N", help="worker processes")
+    p.add_argument("--scheduler", metavar="S", help="'dask' or 'dask:tcp://host:port'")
+    _add_common(p)
+
+    p = sub.add_parser(
+        "validate", formatter_class=_FORMATTER,
+        help="compare real grains with generated (or reconstructed) ones: KS tests",
+        description="Two-sample Kolmogorov-Smirnov tests of surface, volume, mean radius, sphericity, "
+                    "elongation, flatness and convexity. REAL is a properties.csv or an analysis "
+                    "folder. With --generated, compares with that set (a properties.csv or a "
+                    "folder holding one); without it, runs the full validation study of the "
+                    "analysis folder's model (sets of 300 to 10,000 grains, held-out check, "
+                    "dependence, copula variants).",
+        epilog=_examples("""
+            grainshape validate study --generated gen --output val
+            grainshape validate study/properties.csv --generated gen/properties.csv --output val
+            grainshape validate study --output val --seed 3     # full study from study/model.npz
+        """),
+    )
+    p.add_argument("real", metavar="REAL", help="properties.csv of the real grains, or an analysis folder")
+    p.add_argument("--generated", metavar="GEN", help="properties.csv or folder of the other set")
+    p.add_argument("-o", "--output", metavar="DIR", help="output folder (required)")
+    p.add_argument("--seed", type=int, metavar="S", help="random seed of the study (default 0)")
+    p.add_argument("--sizes", metavar="N,N,...",
+                   help="set sizes of the study (default 300,500,800,1000,2000,10000)")
+    _add_common(p)
+
+    p = sub.add_parser(
+        "export", formatter_class=_FORMATTER,
+        help="grain files -> DEM formats (YADE, LMGC90), convex hulls, reduced vertex counts",
+        epilog=_examples("""
+            grainshape export gen/*.stl --format yade --max-vertices 64 --output dem
+            grainshape export scans/ --format lmgc90 --convex --output lmgc
+        """),
+    )
+    p.add_argument("inputs", nargs="+", metavar="INPUT", help="files, folders or glob patterns")
+    p.add_argument("-o", "--output", metavar="DIR", help="output folder (required)")
+    p.add_argument("--scale", type=float, metavar="S", help="multiply coordinates by S")
+    p.add_argument("--unit", metavar="U", help="length unit of the (scaled) coordinates")
+    p.add_argument("--strict", action="store_true", help="stop at the first unreadable grain")
+    _add_export_options(p, default="yade")
+    _add_common(p)
+
+    p = sub.add_parser(
+        "report", formatter_class=_FORMATTER,
+        help="figures and a self-contained HTML report of an analysis folder",
+        epilog=_examples("""
+            grainshape report study --output study/report.html
+            grainshape report study --generated gen --figure-format svg
+        """),
+    )
+    p.add_argument("folder", metavar="DIR", help="an analysis folder (from analyze or demo)")
+    p.add_argument("--generated", metavar="GEN", help="folder of generated grains to show too")
+    p.add_argument("-o", "--output", metavar="FILE", help="HTML file (default DIR/report.html)")
+    p.add_argument("--figure-format", choices=("png", "svg", "pdf"),
+                   help="format of the figure files written beside the report (default png)")
+    p.add_argument("--seed", type=int, metavar="S", help="seed of the grains generated for figures")
+    _add_common(p)
+
+    p = sub.add_parser(
+        "demo", formatter_class=_FORMATTER,
+        help="the whole chain on the embedded 132 stones: analyze, generate, validate, report",
+        epilog=_examples("""
+            grainshape demo --output results
+            grainshape demo --output results --count 2000 --seed 5 --format yade
+        """),
+    )
+    p.add_argument("-o", "--output", metavar="DIR", help="output folder (default grainshape-demo)")
+    _add_analysis_options(p)
+    _add_generate_options(p, count_default="default 10000")
+    _add_export_options(p, default="none")
+    p.add_argument("--sizes", metavar="N,N,...",
+                   help="set sizes of the validation study (default 300,500,800,1000,2000,10000)")
+    p.add_argument("--figure-format", choices=("png", "svg", "pdf"), help="figure file format")
+    _add_common(p)
+    return parser
+
+
+# --------------------------------------------------------------------------------------------
+# Output helpers (the only place that prints).
+
+
+class Console:
+    """Where the command line prints: results to stdout, progress and errors to stderr."""
+
+    def __init__(self, *, quiet: bool = False, verbose: bool = False):
+        self.quiet = quiet
+        self.verbose = verbose
+
+    def info(self, text: str = "") -> None:
+        if not self.quiet:
+            print(text, flush=True)
+
+    def detail(self, text: str) -> None:
+        if self.verbose and not self.quiet:
+            print(text, flush=True)
+
+    def warn(self, text: str) -> None:
+        print(f"warning: {text}", file=sys.stderr, flush=True)
+
+    def error(self, text: str) -> None:
+        print(f"error: {text}", file=sys.stderr, flush=True)
+
+    def progress(self, desc: str) -> Callable[[Iterable], Iterable] | None:
+        """A function wrapping an iterable in a progress bar on stderr (None when quiet)."""
+        if self.quiet:
+            return None
+
+        def wrap(iterable, total=None):
+            from tqdm import tqdm
+
+            return tqdm(iterable, desc=desc, total=total, unit="grain", leave=False,
+                        file=sys.stderr, dynamic_ncols=True, mininterval=0.3,
+                        disable=None if not self.verbose else False)
+
+        return wrap
+
+    def table(self, headers: Sequence[str], rows: Sequence[Sequence], *, title: str = "") -> None:
+        if self.quiet:
+            return
+        self.info(format_table(headers, rows, title=title))
+
+
+def _cell(value) -> str:
+    if isinstance(value, float):
+        if value != value:
+            return "nan"
+        a = abs(value)
+        if a != 0 and (a >= 1e5 or a < 1e-3):
+            return f"{value:.3e}"
+        return f"{value:.4g}"
+    return str(value)
+
+
+def format_table(headers: Sequence[str], rows: Sequence[Sequence], *, title: str = "") -> str:
+    """Plain-text table with right-aligned numbers."""
+    cells = [[_cell(v) for v in row] for row in rows]
+    widths = [max([len(h)] + [len(r[i]) for r in cells]) for i, h in enumerate(headers)]
+    numeric = [all(isinstance(row[i], (int, float)) for row in rows) if rows else False
+               for i in range(len(headers))]
+
+    def fmt(row):
+        return "  ".join(c.rjust(w) if numeric[i] else c.ljust(w)
+                         for i, (c, w) in enumerate(zip(row, widths, strict=True))).rstrip()
+
+    out = []
+    if title:
+        out.append(title)
+    out.append(fmt(list(headers)))
+    out.append("  ".join("-" * w for w in widths))
+    out.extend(fmt(r) for r in cells)
+    return "\n".join(out)
+
+
+# --------------------------------------------------------------------------------------------
+
+
+def _resolve_options(args: argparse.Namespace, command: str) -> argparse.Namespace:
+    """Fill options not given on the command line from --config."""
+    if not getattr(args, "config", None):
+        return args
+    from ._config import read_config
+
+    values = read_config(args.config, command)
+    known = vars(args)
+    for key, value in values.items():
+        if key not in known:
+            raise _UsageError(f"grainshape {command}: unknown option {key!r} in {args.config}")
+        if known[key] in (None, False, []):
+            setattr(args, key, value)
+    return args
+
+
+_NEEDS_OUTPUT = ("analyze", "generate", "validate", "export")
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; return the exit code."""
+    parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
+    debug = "--debug" in argv
+    try:
+        args = parser.parse_args(argv)
+        if args.command is None:
+            parser.print_help()
+            return 2
+        args = _resolve_options(args, args.command)
+        if args.command in _NEEDS_OUTPUT and not args.output:
+            raise _UsageError(f"grainshape {args.command}: the option --output is required")
+        console = Console(quiet=args.quiet, verbose=args.verbose)
+        return int(_COMMANDS[args.command](args, console))
+    except _UsageError as exc:
+        print(f"{exc}\nTry 'grainshape {argv[0] if argv else ''} --help'.".replace("  ", " "),
+              file=sys.stderr)
+        return 2
+    except ParameterError as exc:
+        if debug:
+            raise
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except GrainshapeError as exc:
+        if debug:
+            raise
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:  # an unexpected failure: still one line unless --debug
+        if debug:
+            raise
+        print(f"error: unexpected {type(exc).__name__}: {exc} (rerun with --debug for details)",
+              file=sys.stderr)
+        return 1
+
+
+# --------------------------------------------------------------------------------------------
+# Commands: options -> workflow calls -> printed tables.
+
+
+def _default(value, fallback):
+    return fallback if value is None else value
+
+
+def _print_files(console: Console, files: dict, folder) -> None:
+    console.info(f"\nwritten in {folder}:")
+    for name in files:
+        console.info(f"  {name}")
+
+
+def _print_failures(console: Console, failures) -> None:
+    if not failures:
+        return
+    console.error(f"{len(failures)} input(s) could not be read:")
+    for failure in failures:
+        print(f"  {failure.path}: {failure.message}", file=sys.stderr)
+
+
+def _load_inputs(args, console: Console):
+    from .io import load_grains
+
+    result = load_grains(args.inputs, scale=_default(args.scale, 1.0), unit=args.unit or "",
+                         strict=args.strict, progress=console.progress("reading"))
+    for grain in result.grains:
+        for note in grain.notes:
+            console.detail(f"{grain.name}: {note}")
+    return result
+
+
+def _print_dataset_summary(console: Console, dataset, n_failed: int) -> None:
+    from .workflow import property_summary
+
+    nsf = np.asarray(dataset.non_star_fraction)
+    n = len(dataset.names)
+    console.info(f"grains read: {n}" + (f" ({n_failed} failed)" if n_failed else ""))
+    console.info(f"star-shaped from the centroid: {int((nsf == 0).sum())} of {n} "
+                 f"({100.0 * (nsf == 0).mean():.1f} %); worst: {100.0 * nsf.max():.2f} % of "
+                 f"directions cross the surface more than once")
+    unit = dataset.unit
+    units = {"volume": f"{unit}^3" if unit else "", "area": f"{unit}^2" if unit else "",
+             "mean_radius": unit}
+    rows = [(f"{k}" + (f" [{units[k]}]" if units.get(k) else ""), med, lo, hi)
+            for k, med, lo, hi in property_summary(dataset.properties)]
+    console.table(("descriptor", "median", "min", "max"), rows,
+                  title="\nShape descriptors of the real grains (exact, original meshes)")
+
+
+def _print_model_summary(console: Console, analysis) -> None:
+    model, study = analysis.model, analysis.study
+    k90 = model.n_modes_for_error(0.10)
+    k99 = model.n_modes_for_error(0.01)
+    console.info(f"\nPOD shape model: {model.n_modes} modes on {model.n_directions} directions; "
+                 f"mode 1 alone {100 * float(model.energy(1)):.1f} % of the energy, "
+                 f"90 % at k = {k90}, 99 % at k = {k99}")
+    rows = study.summary_rows()
+    if rows:
+        headers = list(rows[0].keys())
+        console.table(headers, [[r[h] for h in headers] for r in rows],
+                      title="\nReconstruction at error thresholds: modes and KS p-values "
+                            "(real vs reconstructed, radial meshes)")
+    if analysis.harmonics is not None and console.verbose:
+        rows = analysis.harmonics.rows()
+        headers = list(rows[0].keys())
+        console.table(headers, [[r[h] for h in headers] for r in rows],
+                      title="\nPOD against spherical harmonics")
+
+
+def _write_config(folder, command: str, args, extra: dict | None = None) -> None:
+    from ._config import CONFIG_NAME, write_config
+
+    skip = {"command", "config", "quiet", "verbose", "debug", "output"}
+    table = {k: v for k, v in vars(args).items() if k not in skip}
+    table.update(extra or {})
+    write_config(Path(folder) / CONFIG_NAME, {command: table})
+
+
+def _cmd_analyze(args, console: Console) -> int:
+    from . import workflow
+
+    if args.embedded and args.inputs:
+        raise _UsageError("grainshape analyze: give INPUT files or --embedded, not both")
+    if args.embedded:
+        from .datasets import stones
+
+        meshes, failures = stones(), ()
+    elif args.inputs:
+        result = _load_inputs(args, console)
+        meshes, failures = result.grains, result.failures
+    else:
+        raise _UsageError("grainshape analyze: give INPUT files, folders or globs (or --embedded)")
+    _print_failures(console, failures)
+    if len(meshes) < 3:
+        raise ParameterError(f"only {len(meshes)} grain(s) could be read; the shape model needs "
+                             "at least 3")
+    analysis = workflow.analyze(meshes, directions=_default(args.directions, 500),
+                                path=_default(args.path, "two-stage"),
+                                centered=not args.uncentered, jobs=_default(args.jobs, 1),
+                                scheduler=args.scheduler, failures=failures,
+                                progress=console.progress("sampling"))
+    files = workflow.write_analysis(analysis, args.output)
+    _write_config(args.output, "analyze", args)
+    _print_dataset_summary(console, analysis.dataset, len(failures))
+    _print_model_summary(console, analysis)
+    _print_files(console, files, args.output)
+    return 1 if failures else 0
+
+
+def _cmd_generate(args, console: Console) -> int:
+    from . import workflow
+
+    count = _default(args.count, 1000)
+    result = workflow.generate(args.model, count=count, seed=_default(args.seed, 0),
+                               output=args.output, fmt=_default(args.format, "stl"),
+                               max_vertices=args.max_vertices, convex=args.convex,
+                               copula=args.copula, marginal=args.marginal, n_modes=args.modes,
+                               progress=console.progress("generating"))
+    _write_config(args.output, "generate", args)
+    console.info(f"generated {result.count} grains (rejection rate "
+                 f"{100 * result.rejection_rate:.2f} %)")
+    console.table(("descriptor", "median", "min", "max"),
+                  workflow.property_summary(result.table),
+                  title="\nShape descriptors of the generated grains")
+    _print_files(console, result.files, args.output)
+    return 0
+
+
+def _parse_sizes(text):
+    if text is None:
+        return None
+    if isinstance(text, (list, tuple)):
+        return tuple(int(v) for v in text)
+    try:
+        return tuple(int(v) for v in str(text).split(",") if v.strip())
+    except ValueError as exc:
+        raise _UsageError(f"--sizes must be comma-separated integers, got {text!r}") from exc
+
+
+def _cmd_validate(args, console: Console) -> int:
+    from . import workflow
+
+    result = workflow.validate(args.real, generated=args.generated, output=args.output,
+                               seed=_default(args.seed, 0), sizes=_parse_sizes(args.sizes),
+                               progress=console.progress("validating"))
+    _write_config(args.output, "validate", args)
+    for title, headers, rows in result.tables:
+        console.table(headers, rows, title=f"\n{title}")
+    _print_files(console, result.files, args.output)
+    return 0
+
+
+def _cmd_export(args, console: Console) -> int:
+    from . import workflow
+
+    loaded = _load_inputs(args, console)
+    _print_failures(console, loaded.failures)
+    if not loaded.grains:
+        raise ParameterError("no grain could be read, nothing to export")
+    files, reduction = workflow.export_meshes(loaded.grains, output=args.output,
+                                              fmt=_default(args.format, "yade"),
+                                              max_vertices=args.max_vertices, convex=args.convex,
+                                              progress=console.progress("exporting"))
+    _write_config(args.output, "export", args)
+    if reduction is not None:
+        console.table(*reduction, title="\nVolume and shape change of the exported polyhedra")
+    _print_files(console, files, args.output)
+    return 1 if loaded.failures else 0
+
+
+def _cmd_report(args, console: Console) -> int:
+    from . import workflow
+
+    path = workflow.report(args.folder, output=args.output, generated=args.generated,
+                           figure_format=_default(args.figure_format, "png"),
+                           seed=_default(args.seed, 0), progress=console.progress("figures"))
+    console.info(f"report: {path}")
+    return 0
+
+
+def _cmd_demo(args, console: Console) -> int:
+    import time
+
+    from . import workflow
+
+    start = time.perf_counter()
+    output = Path(_default(args.output, "grainshape-demo"))
+    args.output = str(output)
+    result = workflow.demo(output, directions=_default(args.directions, 500),
+                           path=_default(args.path, "two-stage"), centered=not args.uncentered,
+                           count=_default(args.count, 10_000), seed=_default(args.seed, 0),
+                           fmt=_default(args.format, "none"), max_vertices=args.max_vertices,
+                           copula=args.copula, marginal=args.marginal, n_modes=args.modes,
+                           sizes=_parse_sizes(args.sizes), jobs=_default(args.jobs, 1),
+                           scheduler=args.scheduler,
+                           figure_format=_default(args.figure_format, "png"),
+                           progress=console.progress)
+    _write_config(output, "demo", args)
+    _print_dataset_summary(console, result.analysis.dataset, 0)
+    _print_model_summary(console, result.analysis)
+    for title, headers, rows in result.tables:
+        console.table(headers, rows, title=f"\n{title}")
+    console.info(f"\ndone in {time.perf_counter() - start:.1f} s")
+    _print_files(console, result.files, output)
+    console.info(f"\nopen the report: {result.report}")
+    return 0
+
+
+_COMMANDS = {
+    "analyze": _cmd_analyze,
+    "generate": _cmd_generate,
+    "validate": _cmd_validate,
+    "export": _cmd_export,
+    "report": _cmd_report,
+    "demo": _cmd_demo,
+}
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
