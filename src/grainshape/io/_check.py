@@ -189,7 +189,8 @@ def _orient(f: np.ndarray, where: str) -> tuple[np.ndarray, np.ndarray, np.ndarr
     flip = parity
     f = _flipped(f, flip)
     half2 = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
-    if np.any(half2[h0, 0] == half2[h1, 0]):
+    directed = half2[:, 0] * (int(f.max()) + 1) + half2[:, 1]
+    if len(np.unique(directed)) < len(directed):  # some edge still traversed twice the same way
         raise MeshQualityError(where, "is not orientable (no consistent inside and outside)")
     return f, labels, flip
 

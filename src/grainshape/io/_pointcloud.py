@@ -60,7 +60,7 @@ def _triangulate(points: np.ndarray, centre: np.ndarray, where: str):
 
 def surface_from_points(points, *, name: str = "", source: str = "", unit: str = "",
                         max_iter: int = 20, max_fold_angle: float = 85.0,
-                        max_bad_fraction: float = 0.0) -> TriangleMesh:
+                        max_fold_fraction: float = 0.05) -> TriangleMesh:
     """Closed triangle mesh through the points of a star-shaped grain.
 
     Parameters
@@ -75,8 +75,12 @@ def surface_from_points(points, *, name: str = "", source: str = "", unit: str =
     max_fold_angle : float
         Angle in degrees between a triangle normal and the ray from the centre above which the
         triangle counts as a fold (a sign of a non-star-shaped grain). In (0, 90].
-    max_bad_fraction : float
-        Share of bad triangles (folds or facing the centre) tolerated, in [0, 1).
+    max_fold_fraction : float
+        Share of fold triangles tolerated, in [0, 1). The default 5 % accepts the coarse real
+        stones of :func:`grainshape.datasets.stones` whose rays from the centroid cross the surface
+        once in more than 98.5 % of the directions (at most 2.2 % folds among those star-shaped
+        on 2562 directions) and rejects the two worst ones (7 % and 11 % folds). Triangles facing
+        the centre are never tolerated.
 
     Returns
     -------
@@ -101,8 +105,8 @@ def surface_from_points(points, *, name: str = "", source: str = "", unit: str =
         raise ParameterError(f"`max_iter` must be an integer >= 1, got {max_iter!r}")
     if not 0 < max_fold_angle <= 90:
         raise ParameterError(f"`max_fold_angle` must be in (0, 90] degrees, got {max_fold_angle!r}")
-    if not 0 <= max_bad_fraction < 1:
-        raise ParameterError(f"`max_bad_fraction` must be in [0, 1), got {max_bad_fraction!r}")
+    if not 0 <= max_fold_fraction < 1:
+        raise ParameterError(f"`max_fold_fraction` must be in [0, 1), got {max_fold_fraction!r}")
     where = source or name or "<points>"
     notes: list[str] = []
     _, first = np.unique(pts, axis=0, return_index=True)
@@ -151,7 +155,7 @@ def surface_from_points(points, *, name: str = "", source: str = "", unit: str =
     used = np.zeros(len(used_pts), dtype=bool)
     used[faces.ravel()] = True
     hidden = int((~used).sum())
-    if share > max_bad_fraction or (max_bad_fraction == 0 and hidden):
+    if facing.any() or fold.mean() > max_fold_fraction or hidden > max_fold_fraction * len(used):
         detail = (f"{100 * share:.2f}% of {len(faces)} triangles are bad "
                   f"({int(facing.sum())} face the centre, {int((fold & ~facing).sum())} are folds "
                   f"seen at more than {max_fold_angle:g} degrees)")
