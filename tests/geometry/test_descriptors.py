@@ -164,6 +164,21 @@ def test_radial_sphere_and_ellipsoid(shapes):
     assert d.convexity[2] < 1.0                      # pinched at the equator: not convex
 
 
+def test_radial_with_grainshape_direction_sets(shapes, rng):
+    """The DirectionSet of grainshape.sphere works as well as the test's own set."""
+    sphere = pytest.importorskip("grainshape.sphere")
+    ds = sphere.fibonacci(200)
+    u = ds.directions
+    radii = np.stack([np.full(200, 1.5), 1.0 + 0.3 * (u @ rng.normal(size=3)) ** 2])
+    got = radial_properties(radii, ds).table()
+    ref = descriptors(radial_meshes(radii, ds)).table()
+    for key in KEYS:
+        if key != "mean_radius":
+            np.testing.assert_allclose(got[key], ref[key], rtol=1e-11, err_msg=key)
+    np.testing.assert_allclose(got["mean_radius"][0], 1.5, rtol=1e-14)
+    np.testing.assert_allclose(got["convexity"][0], 1.0, rtol=1e-12)
+
+
 def test_radial_chunks(shapes, rng, monkeypatch):
     from grainshape.geometry import _mass
 

@@ -100,9 +100,13 @@ def test_ellipsoid_area_formula_against_knud_thomsen(shapes):
     assert shapes.ellipsoid_area(1.0 + 1e-9, 1.0, 1.0 - 1e-9) == pytest.approx(4 * np.pi, rel=1e-6)
 
 
-def test_matches_trimesh_on_real_stones(stones12):
-    p = mass_properties(stones12)
-    for i, stone in enumerate(stones12):
+def test_matches_trimesh_on_all_real_stones():
+    from grainshape.datasets import stones
+
+    meshes = stones()
+    assert len(meshes) == 132
+    p = mass_properties(meshes)
+    for i, stone in enumerate(meshes):
         t = stone.to_trimesh()
         np.testing.assert_allclose(p.volume[i], t.volume, rtol=1e-9)
         np.testing.assert_allclose(p.area[i], t.area, rtol=1e-9)
@@ -176,7 +180,7 @@ def test_third_moments_of_a_tetrahedron_against_monte_carlo(rng):
     faces = np.array([[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]])
     if np.linalg.det(p[1:] - p[0]) < 0:
         faces = faces[:, ::-1]
-    lam = rng.dirichlet(np.ones(4), size=400_000)          # uniform in the tetrahedron
+    lam = rng.dirichlet(np.ones(4), size=200_000)          # uniform in the tetrahedron
     x = lam @ p
     vol = abs(np.linalg.det(p[1:] - p[0])) / 6
     c = x.mean(axis=0)

@@ -205,27 +205,39 @@ def _chunks(n: int, size: int):
 
 
 def _terms(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
-    """(..., 11) per-triangle integrands: J, J s, J Q (xx yy zz xy xz yz), 2 * area."""
-    j = np.einsum("...i,...i->...", a, np.cross(b, c))
+    """(11, ...) per-triangle integrands: J, J s, J Q (xx yy zz xy xz yz), 2 * area.
+
+    ``a``, ``b``, ``c`` are (3, ...) coordinate-major corner arrays (contiguous rows are much
+    faster than strided (..., 3) columns).
+    """
+    j = (a[0] * (b[1] * c[2] - b[2] * c[1]) + a[1] * (b[2] * c[0] - b[0] * c[2])
+         + a[2] * (b[0] * c[1] - b[1] * c[0]))
     s = a + b + c
-    out = np.empty(j.shape + (_N_TERMS,))
-    out[..., 0] = j
-    out[..., 1:4] = j[..., None] * s
-    for col, (p, q) in enumerate(_SYM, start=4):
-        out[..., col] = j * (a[..., p] * a[..., q] + b[..., p] * b[..., q]
-                             + c[..., p] * c[..., q] + s[..., p] * s[..., q])
-    out[..., 10] = np.linalg.norm(np.cross(b - a, c - a), axis=-1)
+    out = np.empty((_N_TERMS,) + j.shape)
+    out[0] = j
+    np.multiply(j, s, out=out[1:4])
+    for row, (p, q) in enumerate(_SYM, start=4):
+        out[row] = j * (a[p] * a[q] + b[p] * b[q] + c[p] * c[q] + s[p] * s[q])
+    u, v = b - a, c - a
+    out[10] = np.sqrt((u[1] * v[2] - u[2] * v[1]) ** 2 + (u[2] * v[0] - u[0] * v[2]) ** 2
+                      + (u[0] * v[1] - u[1] * v[0]) ** 2)
     return out
 
 
 def _h3_terms(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
-    """(..., 3) per-triangle ``J / 120 * h3(a_i, b_i, c_i)`` for the three coordinates."""
-    j = np.einsum("...i,...i->...", a, np.cross(b, c))
+    """(3, ...) per-triangle ``J / 120 * h3(a_i, b_i, c_i)`` from (3, ...) corner arrays."""
+    j = (a[0] * (b[1] * c[2] - b[2] * c[1]) + a[1] * (b[2] * c[0] - b[0] * c[2])
+         + a[2] * (b[0] * c[1] - b[1] * c[0]))
     p1 = a + b + c
     p2 = a * a + b * b + c * c
     p3 = a * a * a + b * b * b + c * c * c
     h3 = (p1 * p1 * p1 + 3.0 * p1 * p2 + 2.0 * p3) / 6.0
-    return j[..., None] * h3 / 120.0
+    return j * h3 / 120.0
+
+
+def _corners(points_t: np.ndarray, faces: np.ndarray):
+    """(3, ..., n) coordinate-major points and (n, 3) faces -> three (3, ..., n) corner arrays."""
+    return points_t[..., faces[:, 0]], points_t[..., faces[:, 1]], points_t[..., faces[:, 2]]
 
 
 def _finish(sums: np.ndarray, ref: np.ndarray, labels) -> MassProperties:
@@ -256,13 +268,13 @@ def _flat_reference(batch: _FlatBatch) -> np.ndarray:
 def _flat_sums(batch: _FlatBatch, shifted: np.ndarray, kernel, width: int) -> np.ndarray:
     """Reduce ``kernel`` over all triangles of ``shifted`` (NV, 3) vertices by grain id."""
     g = batch.n_grains
+    points_t = np.ascontiguousarray(shifted.T)
     sums = np.zeros((g, width))
     for sl in _chunks(len(batch.faces), _CHUNK):
-        tri = shifted[batch.faces[sl]]
-        terms = kernel(tri[:, 0], tri[:, 1], tri[:, 2])
+        terms = kernel(*_corners(points_t, batch.faces[sl]))
         ids = batch.face_grain[sl]
         for col in range(width):
-            sums[:, col] += np.bincount(ids, weights=terms[:, col], minlength=g)
+            sums[:, col] += np.bincount(ids, weights=terms[col], minlength=g)
     return sums
 
 
@@ -334,8 +346,8 @@ def shared_mass_properties(vertices: np.ndarray, faces: np.ndarray) -> MassPrope
     ref = v.mean(axis=1)
     sums = np.empty((len(v), _N_TERMS))
     for sl in _chunks(len(v), _CHUNK // len(f)):
-        tri = (v[sl] - ref[sl, None, :])[:, f]          # (g, F, 3, 3)
-        sums[sl] = _terms(tri[:, :, 0], tri[:, :, 1], tri[:, :, 2]).sum(axis=1)
+        points_t = np.ascontiguousarray((v[sl] - ref[sl, None, :]).transpose(2, 0, 1))
+        sums[sl] = _terms(*_corners(points_t, f)).sum(axis=-1).T     # (3, g, V) -> (g, 11)
     labels = [(None, f"grain #{i}") for i in range(len(v))]
     return _finish(sums, ref, labels)
 
@@ -395,9 +407,8 @@ def third_moments(meshes, faces: np.ndarray | None = None, *, centroids=None,
         c, r = _frame_arrays(len(v), centroids, rotations)
         out = np.empty((len(v), 3))
         for sl in _chunks(len(v), _CHUNK // len(f)):
-            x = np.einsum("gij,gvj->gvi", r[sl], v[sl] - c[sl, None, :])
-            tri = x[:, f]
-            out[sl] = _h3_terms(tri[:, :, 0], tri[:, :, 1], tri[:, :, 2]).sum(axis=1)
+            x_t = np.einsum("gij,gvj->igv", r[sl], v[sl] - c[sl, None, :])   # (3, g, V)
+            out[sl] = _h3_terms(*_corners(x_t, f)).sum(axis=-1).T
         return out * _orientation(r)
     batch = _flat_batch(meshes)
     return _flat_third_moments(batch, centroids, rotations)
