@@ -238,9 +238,12 @@ class ShapeModel:
             if not len(vals) or vals[0] <= 0:
                 self._no_variance()
             keep = vals > self.rank_tol * vals[0]
-            q, _ = np.linalg.qr(xw.T @ vecs[:, keep])  # (M, K)
-            _, s_all, wt = np.linalg.svd(xw @ q, full_matrices=False)
-            vt = wt @ q.T
+            v0 = (vecs[:, keep].T @ xw) / np.sqrt(vals[keep])[:, None]  # (K, M), nearly orthonormal
+            # Cholesky QR: v0 is orthonormal to ~eps s_1^2 / s_K^2, so its Gram is well conditioned
+            chol = np.linalg.cholesky(v0 @ v0.T)
+            q = np.linalg.solve(chol, v0)  # (K, M) orthonormal rows spanning the row space
+            _, s_all, wt = np.linalg.svd(xw @ q.T, full_matrices=False)
+            vt = wt @ q
         else:
             _, s_all, vt = np.linalg.svd(xw, full_matrices=False)
         lam = s_all**2
