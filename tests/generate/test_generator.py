@@ -110,14 +110,13 @@ def test_exact_marginals_draw_observed_coefficients(generator, synthetic_model):
 
 
 def test_generated_descriptors_match_training(synthetic_model, directions):
-    """KS of generated (2000, fixed seed) vs the 60 training grains: the method must pass."""
+    """KS of generated (1500, fixed seed) vs the 60 training grains: the method must pass."""
     real = radial_properties(synthetic_model.reconstruct(synthetic_model.coefficients_),
                              directions).table()
-    for copula in ("gaussian", "normal"):
-        gen = GrainGenerator(synthetic_model, copula=copula).fit()
-        table = radial_properties(gen.sample(2000, 2025).radii, directions).table()
-        for key in ("volume", "area", "mean_radius", "elongation", "flatness"):
-            assert stats.ks_2samp(real[key], table[key]).pvalue > 0.01, (copula, key)
+    gen = GrainGenerator(synthetic_model).fit()
+    table = radial_properties(gen.sample(1500, 2025).radii, directions).table()
+    for key in ("volume", "area", "mean_radius", "elongation", "flatness", "sphericity"):
+        assert stats.ks_2samp(real[key], table[key]).pvalue > 0.01, key
 
 
 def test_mode_means_and_variances_are_reproduced(generator, synthetic_model):

@@ -205,7 +205,7 @@ def kendall_tau_matrix(x) -> np.ndarray:
                 tau[i, j] = tau[j, i] = stats.kendalltau(x[:, i], x[:, j]).statistic
         return tau
     num = np.zeros((k, k))
-    block = max(1, int(2e7 // (g * k)))
+    block = max(1, int(2e6 // (g * k)))  # about 16 MB of signs per block
     for start in range(0, g, block):
         rows = x[start:start + block]                    # (b, K)
         s = np.sign(rows[:, None, :] - x[None, :, :])    # (b, G, K)

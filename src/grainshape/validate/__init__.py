@@ -1,0 +1,52 @@
+"""Validation of generated (or reconstructed) grain sets against real grains.
+
+* :func:`ks_table` -> :class:`KSTable` of two-sample Kolmogorov-Smirnov tests per descriptor;
+  :func:`compare_sets` does the same for two property tables or CSV files (``grainshape validate``).
+* :func:`kendall_comparison`, :func:`descriptor_dependence` -> :class:`DependenceComparison` of
+  Kendall tau matrices (POD coefficients, descriptor pairs).
+* :func:`validation_study` -> :class:`ValidationReport`: KS tables per set size (300...10000) vs the
+  radial and the exact real descriptors, a held-out check, dependence checks and a comparison of
+  copula / marginal variants with the best one named; ``to_json``, ``to_csv``, ``summary_rows``.
+"""
+
+from ._ks import (
+    DEFAULT_DESCRIPTORS,
+    DEPENDENCE_DESCRIPTORS,
+    DependenceComparison,
+    KSRow,
+    KSTable,
+    compare_sets,
+    descriptor_dependence,
+    kendall_comparison,
+    ks_table,
+    read_property_csv,
+)
+from ._report import (
+    DEFAULT_SIZES,
+    DEFAULT_VARIANTS,
+    HeldoutCheck,
+    ValidationReport,
+    VariantScore,
+    validation_study,
+    variant_name,
+)
+
+__all__ = [
+    "ks_table",
+    "KSTable",
+    "KSRow",
+    "compare_sets",
+    "read_property_csv",
+    "kendall_comparison",
+    "descriptor_dependence",
+    "DependenceComparison",
+    "validation_study",
+    "ValidationReport",
+    "VariantScore",
+    "HeldoutCheck",
+    "variant_name",
+    "DEFAULT_DESCRIPTORS",
+    "DEPENDENCE_DESCRIPTORS",
+    "DEFAULT_SIZES",
+    "DEFAULT_VARIANTS",
+]
