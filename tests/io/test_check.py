@@ -77,12 +77,13 @@ def test_zero_area_note():
     assert exact_volume(out.vertices, out.faces) == pytest.approx(1 / 6)
 
 
-@pytest.mark.parametrize("n_removed", [1, 2])
-def test_open_mesh_counts_boundary_edges(unit_sphere, n_removed):
-    mesh = unit_sphere.with_(faces=unit_sphere.faces[n_removed:], source="holey.stl")
-    expected = {1: 3, 2: 4}[n_removed]  # two neighbouring faces share an edge
-    if not (_edge_use(unit_sphere.faces[n_removed:]) == 1).sum() == expected:
-        expected = int((_edge_use(unit_sphere.faces[n_removed:]) == 1).sum())
+@pytest.mark.parametrize("kind, expected", [("one", 3), ("neighbours", 4), ("apart", 6)])
+def test_open_mesh_counts_boundary_edges(unit_sphere, kind, expected):
+    f = unit_sphere.faces
+    shared = np.array([len(set(f[0]) & set(g)) for g in f[:200].tolist()])
+    other = {"one": [], "neighbours": [int(np.flatnonzero(shared == 2)[0])],
+             "apart": [int(np.flatnonzero(shared == 0)[0])]}[kind]
+    mesh = unit_sphere.with_(faces=np.delete(f, [0, *other], axis=0), source="holey.stl")
     with pytest.raises(MeshQualityError,
                        match=rf"^holey\.stl: is not a closed surface: {expected} boundary edges"):
         check_mesh(mesh)

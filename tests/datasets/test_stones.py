@@ -1,0 +1,95 @@
+"""The embedded stones: count, names, closedness, and equality with the original OBJ files."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from grainshape.datasets import citation, license_text, provenance_text, stones, write_stones
+from grainshape.io import load_grain, load_grains
+
+SHARED = Path("/work/shared/data/stones-epfl-132")
+
+
+def _volume(m):
+    a, b, c = (m.vertices[m.faces[:, i]] for i in range(3))
+    return np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6
+
+
+def test_132_closed_outward_stones():
+    s = stones()
+    assert len(s) == 132
+    assert [m.name for m in s] == [f"stone_{i:03d}" for i in range(132)]
+    assert {m.unit for m in s} == {"cm"}
+    assert s[7].source == "grainshape:stones/stone_007"
+    for m in s:
+        d = np.concatenate([m.faces[:, [0, 1]], m.faces[:, [1, 2]], m.faces[:, [2, 0]]])
+        e = np.sort(d, axis=1)
+        assert (np.unique(e, axis=0, return_counts=True)[1] == 2).all(), m.name  # closed
+        assert len(np.unique(d, axis=0)) == len(d), m.name  # consistently oriented
+        assert _volume(m) > 0, m.name
+        assert 450 < len(m.vertices) < 520 and 900 < len(m.faces) <= 1000
+    # size as documented in PROVENANCE.md: longest extent 9.8 to 34.7 cm
+    ext = np.array([np.ptp(m.vertices, axis=0).max() for m in s])
+    assert 5 < ext.min() and ext.max() < 50
+
+
+def test_cached_and_immutable():
+    a, b = stones(), stones()
+    assert a is not b and all(x is y for x, y in zip(a, b, strict=True))
+    a.clear()
+    assert len(stones()) == 132
+    with pytest.raises(ValueError):
+        b[0].vertices[0, 0] = 0.0
+
+
+@pytest.mark.skipif(not SHARED.is_dir(), reason="the shared copy of the stones is not here")
+def test_embedded_copy_equals_the_obj_files():
+    res = load_grains(SHARED, unit="cm")
+    assert res.failures == [] and len(res.grains) == 132
+    for emb, ref in zip(stones(), res.grains, strict=True):
+        assert emb.name == ref.name
+        np.testing.assert_array_equal(emb.vertices, ref.vertices)  # bit for bit
+        np.testing.assert_array_equal(emb.faces, ref.faces)
+        assert emb.notes == ref.notes
+
+
+def test_write_stones_round_trip(tmp_path):
+    paths = write_stones(tmp_path / "out")
+    assert len(paths) == 132 and paths[0].name == "stone_000.obj"
+    assert (tmp_path / "out" / "LICENSE").read_text() == license_text()
+    for i in (0, 106, 131):
+        back = load_grain(paths[i], unit="cm")
+        np.testing.assert_array_equal(back.vertices, stones()[i].vertices)
+        np.testing.assert_array_equal(back.faces, stones()[i].faces)
+
+
+def test_licence_citation_provenance():
+    assert license_text().startswith("MIT License")
+    assert "qianqing-wanggg" in license_text()
+    assert "doi:10.1016/j.engstruct.2025.119695" in citation()
+    assert "tools/build_dataset.py" in provenance_text()
+
+
+def test_build_script_reproduces_the_embedded_file(tmp_path):
+    if not SHARED.is_dir():
+        pytest.skip("the shared copy of the stones is not here")
+    import importlib.util
+
+    from grainshape._files import load_archive
+
+    root = Path(__file__).resolve().parents[2]
+    spec = importlib.util.spec_from_file_location("build_dataset", root / "tools" / "build_dataset.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    out = mod.build(SHARED, tmp_path)
+    new, meta_new, _ = load_archive(out, kind="stones-dataset", max_version=1)
+    import grainshape.datasets as ds
+
+    with __import__("importlib").resources.as_file(ds._data("stones.npz")) as p:
+        old, meta_old, _ = load_archive(p, kind="stones-dataset", max_version=1)
+    assert meta_new == meta_old
+    for k in old:
+        np.testing.assert_array_equal(new[k], old[k])
