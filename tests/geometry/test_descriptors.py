@@ -9,7 +9,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from grainshape import ParameterError, TriangleMesh
+from grainshape import MeshQualityError, ParameterError, TriangleMesh
 from grainshape.geometry import (
     TABLE_KEYS,
     ShapeDescriptors,
@@ -180,12 +180,13 @@ def test_radial_with_grainshape_direction_sets(shapes, rng):
 
 
 def test_radial_chunks(shapes, rng, monkeypatch):
-    from grainshape.geometry import _mass
+    from grainshape.geometry import _descriptors, _mass
 
     ds = shapes.direction_set(60)
     radii = rng.uniform(1.0, 1.2, size=(7, 60))
     full = radial_properties(radii, ds).table()
     monkeypatch.setattr(_mass, "_CHUNK", 2 * len(ds.faces))
+    monkeypatch.setattr(_descriptors, "_RADIAL_CHUNK", 3 * len(ds.faces))    # 3 grains
     chunked = radial_properties(radii, ds).table()
     for key in KEYS:
         np.testing.assert_allclose(chunked[key], full[key], rtol=1e-14)
@@ -210,6 +211,12 @@ def test_bad_input(shapes, grain):
     bad_f = SimpleNamespace(directions=ds.directions, faces=ds.faces * 1.0, weights=ds.weights)
     with pytest.raises(ParameterError, match="`directions.faces` must be an"):
         radial_properties(np.ones((2, 50)), bad_f)
+    bad_i = SimpleNamespace(directions=ds.directions, faces=ds.faces + 1, weights=ds.weights)
+    with pytest.raises(ParameterError, match=r"`directions.faces` must hold .* indexing 0..49"):
+        radial_properties(np.ones((2, 50)), bad_i)
+    inward = SimpleNamespace(directions=ds.directions, faces=ds.faces[:, ::-1], weights=ds.weights)
+    with pytest.raises(MeshQualityError, match="grain #0 has a non-positive"):
+        radial_properties(np.ones((2, 50)), inward)
     with pytest.raises(ParameterError, match=r"`mean_radius` must have shape \(2,\)"):
         descriptors([grain, grain], mean_radius=[1.0])
     with pytest.raises(ParameterError, match="`mean_radius` must be finite and positive"):

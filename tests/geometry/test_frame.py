@@ -172,6 +172,10 @@ def test_bad_input(grain):
         principal_frame([grain])
     with pytest.raises(ParameterError, match="`mass` must describe the 1 grains, got 2"):
         principal_frames(grain, mass=mass_properties([grain, grain]))
+    with pytest.raises(ParameterError, match="`faces` is only for a .* got it with TriangleMesh"):
+        principal_frames(grain, grain.faces)
+    with pytest.raises(ParameterError, match="`faces` is required"):
+        principal_frames(grain.vertices[None])
     with pytest.raises(ParameterError, match="`mass` must be a MassProperties, got dict"):
         principal_frames(grain, mass={})
     with pytest.raises(ParameterError, match=r"`rotation` must have shape \(3, 3\), got \(2, 2\)"):

@@ -31,13 +31,16 @@ import numpy as np
 from ..errors import MeshQualityError, ParameterError
 from ..mesh import TriangleMesh
 from ._frame import Frame, _flat_frames, _principal_axes
-from ._mass import _as_mesh_list, _chunks, _flat_batch, _flat_mass, shared_mass_properties
+from ._mass import _as_mesh_list, _chunks, _flat_batch, _flat_mass, _shared_mass
 
 __all__ = ["ShapeDescriptors", "descriptors", "radial_properties", "TABLE_KEYS"]
 
 #: Keys of :meth:`ShapeDescriptors.table`, in order.
 TABLE_KEYS = ("volume", "area", "mean_radius", "equivalent_diameter", "elongation", "flatness",
               "sphericity", "convexity", "L", "I", "S")
+
+#: Grains x max(faces, directions) handled at once by :func:`radial_properties`.
+_RADIAL_CHUNK = 1 << 18
 
 _SCALARS = ("volume", "area", "equivalent_diameter", "elongation", "flatness", "sphericity",
             "convexity", "mean_radius")
@@ -199,6 +202,10 @@ def _direction_arrays(directions, m: int):
     if f.ndim != 2 or f.shape[1] != 3 or not np.issubdtype(f.dtype, np.integer):
         raise ParameterError(f"`directions.faces` must be an (F, 3) integer array, got shape "
                              f"{f.shape} and dtype {f.dtype}")
+    if f.shape[0] < 4 or f.min() < 0 or f.max() >= m:
+        raise ParameterError(f"`directions.faces` must hold at least 4 triangles indexing "
+                             f"0..{m - 1}, got {f.shape[0]} triangles indexing "
+                             f"{f.min() if f.size else '-'}..{f.max() if f.size else '-'}")
     return d, f.astype(np.int64), w
 
 
@@ -242,16 +249,19 @@ def radial_properties(radii: np.ndarray, directions, *,
             f"`radii` must be finite and positive, got {np.count_nonzero(~finite)} non-finite "
             f"and {np.count_nonzero(finite & (r <= 0))} non-positive values")
     d, f, w = _direction_arrays(directions, r.shape[1])
-    vertices = r[:, :, None] * d[None]                               # (G, M, 3)
-    mass = shared_mass_properties(vertices, f)
+    n = len(r)
     det = np.einsum("fi,fi->f", d[f[:, 0]], np.cross(d[f[:, 1]], d[f[:, 2]]))
-    volume = (r[:, f[:, 0]] * r[:, f[:, 1]] * r[:, f[:, 2]]) @ det / 6.0
-    _, axes = _principal_axes(mass.inertia)
-    extents = np.empty((len(r), 3))
-    for sl in _chunks(len(r), max(1, (1 << 20) // r.shape[1])):
-        x = np.einsum("gij,gvj->gvi", axes[sl], vertices[sl] - mass.centroid[sl, None, :])
+    volume, area, extents = np.empty(n), np.empty(n), np.empty((n, 3))
+    # Chunks of grains bound the memory: (g, M, 3) vertices and (g, F) products at a time.
+    for sl in _chunks(n, max(1, _RADIAL_CHUNK // max(len(f), r.shape[1]))):
+        vertices = r[sl, :, None] * d[None]                                   # (g, M, 3)
+        mass = _shared_mass(vertices, f, first=sl.start)
+        volume[sl] = (r[sl, f[:, 0]] * r[sl, f[:, 1]] * r[sl, f[:, 2]]) @ det / 6.0
+        area[sl] = mass.area
+        _, axes = _principal_axes(mass.inertia)
+        x = np.einsum("gij,gvj->gvi", axes, vertices - mass.centroid[:, None, :])
         extents[sl] = x.max(axis=1) - x.min(axis=1)
-    labels = [(None, f"grain #{i}") for i in range(len(r))]
-    hull = _hull_volumes(iter(vertices), labels, progress)
+    labels = [(None, f"grain #{i}") for i in range(n)]
+    hull = _hull_volumes((r[g, :, None] * d for g in range(n)), labels, progress)
     mean_radius = r @ w / w.sum()
-    return _assemble(volume, mass.area, extents, hull, mean_radius)
+    return _assemble(volume, area, extents, hull, mean_radius)

@@ -50,6 +50,7 @@ from ._mass import (
     _flat_batch,
     _flat_mass,
     _flat_third_moments,
+    _is_shared,
     _shared_arrays,
     shared_mass_properties,
     third_moments,
@@ -163,10 +164,8 @@ def principal_frames(meshes, faces: np.ndarray | None = None, *,
     -------
     list of G Frame
     """
-    shared = isinstance(meshes, np.ndarray) or faces is not None
+    shared = _is_shared(meshes, faces)
     if shared:
-        if faces is None:
-            raise ParameterError("`faces` is required when `meshes` is an array of vertices")
         vertices, faces = _shared_arrays(meshes, faces)
         n = len(vertices)
     else:

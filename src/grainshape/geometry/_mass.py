@@ -194,6 +194,18 @@ def _shared_arrays(vertices, faces) -> tuple[np.ndarray, np.ndarray]:
     return v, f.astype(np.int64)
 
 
+def _is_shared(meshes, faces) -> bool:
+    """True for (vertices array, faces), False for meshes; ParameterError for a mixture."""
+    if isinstance(meshes, np.ndarray):
+        if faces is None:
+            raise ParameterError("`faces` is required when `meshes` is an array of vertices")
+        return True
+    if faces is not None:
+        raise ParameterError("`faces` is only for a (G, V, 3) array of vertices, got it with "
+                             f"{type(meshes).__name__} `meshes`")
+    return False
+
+
 def _chunks(n: int, size: int):
     size = max(1, int(size))
     for start in range(0, n, size):
@@ -343,12 +355,17 @@ def shared_mass_properties(vertices: np.ndarray, faces: np.ndarray) -> MassPrope
         A grain has a non-positive volume (inward faces, collapsed vertices).
     """
     v, f = _shared_arrays(vertices, faces)
+    return _shared_mass(v, f)
+
+
+def _shared_mass(v: np.ndarray, f: np.ndarray, *, first: int = 0) -> MassProperties:
+    """:func:`shared_mass_properties` of checked arrays; errors name grain ``first + i``."""
     ref = v.mean(axis=1)
     sums = np.empty((len(v), _N_TERMS))
     for sl in _chunks(len(v), _CHUNK // len(f)):
         points_t = np.ascontiguousarray((v[sl] - ref[sl, None, :]).transpose(2, 0, 1))
         sums[sl] = _terms(*_corners(points_t, f)).sum(axis=-1).T     # (3, g, V) -> (g, 11)
-    labels = [(None, f"grain #{i}") for i in range(len(v))]
+    labels = [(None, f"grain #{first + i}") for i in range(len(v))]
     return _finish(sums, ref, labels)
 
 
@@ -398,9 +415,7 @@ def third_moments(meshes, faces: np.ndarray | None = None, *, centroids=None,
     (G, 3) float64 array
         ``∫ x_i^3 dV`` for ``i = x, y, z`` of each grain (unit density).
     """
-    if isinstance(meshes, np.ndarray) or (faces is not None):
-        if faces is None:
-            raise ParameterError("`faces` is required when `meshes` is an array of vertices")
+    if _is_shared(meshes, faces):
         v, f = _shared_arrays(meshes, faces)
         if centroids is None:
             centroids = shared_mass_properties(v, f).centroid
