@@ -468,3 +468,37 @@ def test_bad_projection_input_and_settings(grain_set):
         ShapeModel(rank_tol=2.0)
     with pytest.raises(TypeError):
         ShapeModel(True)  # options are keyword-only
+
+
+# ----------------------------------------------------------------------------- symmetries
+
+
+@pytest.mark.parametrize("transform", ["rotation", "mirror"])
+def test_rotated_or_mirrored_grains_give_permuted_modes(transform):
+    """A rotation by one azimuth step, or the mirror z -> -z, maps the constant-step set onto
+    itself: transforming every grain permutes the directions, so the eigenvalues are unchanged
+    and each mode is the transformed mode."""
+    from grainshape.sphere import constant_step
+
+    ds = constant_step(13, 24)
+    d = ds.directions
+    axes = np.random.default_rng(2).uniform(0.7, 1.5, size=(20, 3))
+    tilt = np.random.default_rng(3).normal(0, 0.3, size=(20, 3))
+    radii = ellipsoid_radii(axes, d) * (1 + 0.1 * np.tanh(tilt @ d.T))
+    if transform == "rotation":
+        c, s = np.cos(2 * np.pi / 24), np.sin(2 * np.pi / 24)
+        moved = d @ np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]]).T
+    else:
+        moved = d * np.array([1.0, 1.0, -1.0])
+    # direction i of the transformed grain looks along moved[i]: its radius is the original's
+    # along the direction that lands there
+    perm = np.argmin(np.linalg.norm(d[:, None, :] - moved[None, :, :], axis=2), axis=0)
+    np.testing.assert_allclose(d[perm], moved, atol=1e-12)
+    np.testing.assert_allclose(ds.weights[perm], ds.weights, rtol=1e-10)
+    a = ShapeModel().fit(radii, ds.weights)
+    b = ShapeModel().fit(radii[:, np.argsort(perm)], ds.weights)
+    np.testing.assert_allclose(b.eigenvalues_, a.eigenvalues_, rtol=1e-9)
+    top = 8
+    moved_modes = a.modes_[:top, np.argsort(perm)]
+    signs = np.sign(np.sum(moved_modes * b.modes_[:top] * ds.weights, axis=1))
+    np.testing.assert_allclose(b.modes_[:top], signs[:, None] * moved_modes, atol=1e-8)

@@ -185,3 +185,21 @@ def test_heldout_rows_csv_and_errors(grain_set, tmp_path):
         heldout_study(grain_set.radii[:3], fraction=0.4)
     with pytest.raises(ParameterError, match="`ks` must be between 0 and 26, got 30"):
         heldout_study(grain_set, ks=[1, 30])
+
+
+def test_study_refuses_rebuilt_grains_with_negative_radii(directions):
+    """r = 0.2 + a x + |a| |x| > 0 (cones along +x or -x): one mode rebuilds 0.2 + a x + mean(|a|)|x|,
+    negative on the far side for the grains with large |a|."""
+    from grainshape.geometry import radial_properties
+
+    x = directions.directions[:, 0]
+    a = np.random.default_rng(0).normal(0, 3, 12)
+    radii = 0.2 + a[:, None] * x + np.abs(a)[:, None] * np.abs(x)
+    data = SyntheticDataset(directions, radii, (),
+                            properties=radial_properties(radii, directions).table())
+    model = ShapeModel().fit(data)
+    assert model.n_modes == 2 and np.any(model.reconstruct(k=1) <= 0)
+    eps = float(model.error(1))
+    with pytest.raises(ParameterError, match="keeps 1 modes, which rebuild 5 grains with non-positive"):
+        reconstruction_study(data, model, thresholds=(eps,))
+    assert reconstruction_study(data, model, thresholds=(eps / 2,)).n_modes[0] == 2

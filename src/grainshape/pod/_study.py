@@ -324,7 +324,13 @@ def reconstruction_study(dataset, model: ShapeModel | None = None,
     for i in items:
         k = int(n_modes[i])
         if k not in tables:
-            tables[k] = _table(radial_properties(model.reconstruct(coefficients, k), directions))
+            rebuilt_radii = model.reconstruct(coefficients, k)
+            if np.any(rebuilt_radii <= 0):
+                n_bad = int(np.any(rebuilt_radii <= 0, axis=1).sum())
+                raise ParameterError(
+                    f"`thresholds` {thr[i]:g} keeps {k} modes, which rebuild {n_bad} grains with "
+                    "non-positive radii (no radial mesh); use smaller thresholds")
+            tables[k] = _table(radial_properties(rebuilt_radii, directions))
         rebuilt = tables[k]
         descriptors = _descriptor_names(rebuilt, radial_ref, original, n_grains)
         for r, real in refs.items():
