@@ -1,0 +1,105 @@
+import csv
+import json
+
+import numpy as np
+import pytest
+
+from grainshape.errors import ParameterError
+from grainshape.generate import GrainGenerator
+from grainshape.geometry import radial_properties
+from grainshape.validate import ValidationReport, ks_table, validation_study
+
+SIZES = (150, 400)
+VARIANTS = (("gaussian", "exact"), ("independent", "kde"), ("normal", "exact"))
+
+
+@pytest.fixture(scope="module")
+def report(synthetic_dataset, synthetic_model):
+    return validation_study(synthetic_dataset, synthetic_model, sizes=SIZES, variants=VARIANTS,
+                            variant_sizes=(100, 250), heldout_size=200, rng=5)
+
+
+def test_structure(report, synthetic_dataset):
+    assert isinstance(report, ValidationReport)
+    assert report.sizes == SIZES and report.default_variant == "gaussian/exact"
+    for size in SIZES:
+        assert [r.n_other for r in report.radial[size]] == [size] * 7
+        assert report.radial[size].rows[0].n_real == 45
+        assert report.exact[size].descriptors == ("area", "volume", "sphericity")
+        assert 0 <= report.rejection_rates[size] < 1
+    h = report.heldout
+    assert (h.n_train, h.n_test, h.n_generated) == (30, 15, 200)
+    assert len(set(h.test_names)) == 15 and set(h.test_names) <= set(synthetic_dataset.names)
+    assert [v.name for v in report.variants] == ["gaussian/exact", "independent/kde", "normal"]
+    assert report.best == min(report.variants, key=lambda v: v.mean_statistic).name
+    assert report.coefficient_dependence.tau_real.shape == (8, 8)
+    assert report.descriptor_dependence.names[:2] == ("volume", "area")
+
+
+def test_generated_sets_match_real_grains(report):
+    # The method on grains it was fitted on: no descriptor rejected at the 1 % level.
+    for size in SIZES:
+        assert report.radial[size].min_pvalue > 0.01
+    assert report.heldout.vs_train.min_pvalue > 0.01
+    # Uncorrelated coefficients: Kendall taus stay small in both sets.
+    assert report.coefficient_dependence.max_abs_diff < 0.5
+
+
+def test_every_set_can_be_regenerated_from_its_seed(report, synthetic_dataset, synthetic_model):
+    gen = GrainGenerator(synthetic_model).fit()
+    size = SIZES[0]
+    g = gen.sample(size, report.seeds[size])
+    real = radial_properties(synthetic_dataset.radii, synthetic_dataset.directions).table()
+    again = ks_table(real, radial_properties(g.radii, synthetic_dataset.directions).table())
+    assert [r.statistic for r in again] == [r.statistic for r in report.radial[size]]
+    assert g.rejection_rate == report.rejection_rates[size]
+
+
+def test_exact_tables_use_the_dataset_properties(report):
+    # The synthetic "exact" properties are those of the radial meshes: the two tables agree.
+    for size in SIZES:
+        for row in report.exact[size]:
+            assert row.statistic == report.radial[size].statistic(row.descriptor)
+
+
+def test_same_seed_same_report(synthetic_dataset, synthetic_model):
+    kwargs = dict(sizes=(60,), variants=(("independent", "exact"),), variant_sizes=(50,),
+                  heldout_size=50, rng=11)
+    a = validation_study(synthetic_dataset, synthetic_model, **kwargs)
+    b = validation_study(synthetic_dataset, synthetic_model, **kwargs)
+    assert a.to_dict() == b.to_dict()
+    c = validation_study(synthetic_dataset, synthetic_model, **dict(kwargs, rng=12))
+    assert c.to_dict() != a.to_dict()
+
+
+def test_json_and_csv(report, tmp_path):
+    data = json.loads(report.to_json(tmp_path / "report.json").read_text())
+    assert data["best"] == report.best and data["sizes"] == list(SIZES)
+    assert data["radial"]["150"]["rows"][0]["descriptor"] == "area"
+    with open(report.to_csv(tmp_path / "report.csv"), newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == len(report.summary_rows())
+    checks = {r["check"] for r in rows}
+    assert {"generated vs real radial", "generated vs real exact mesh", "dependence",
+            "variant (best)", "held-out: generated vs test"} <= checks
+    best = [r for r in rows if r["check"] == "variant (best)"]
+    assert len(best) == 1 and best[0]["set"] == report.best
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["report.csv", "report.json"]
+
+
+def test_bad_parameters(synthetic_dataset, synthetic_model):
+    with pytest.raises(ParameterError, match=r"`sizes` must hold integers >= 2, got 0"):
+        validation_study(synthetic_dataset, synthetic_model, sizes=(100, 0))
+    with pytest.raises(ParameterError, match=r"`sizes` must hold at least one size"):
+        validation_study(synthetic_dataset, synthetic_model, sizes=())
+    with pytest.raises(ParameterError, match=r"`variants` must be \(copula, marginal\) pairs"):
+        validation_study(synthetic_dataset, synthetic_model, sizes=(10,), variants=("gaussian",))
+    with pytest.raises(ParameterError, match=r"`heldout_fraction` must be in \(0, 1\), got 1.5"):
+        validation_study(synthetic_dataset, synthetic_model, sizes=(10,), heldout_fraction=1.5)
+    with pytest.raises(ParameterError, match="`dataset` must be a RadialDataset, got dict"):
+        validation_study({}, synthetic_model, sizes=(10,))
+    with pytest.raises(ParameterError, match="`model` was not fitted on `dataset`"):
+        from types import SimpleNamespace
+        half = SimpleNamespace(radii=synthetic_dataset.radii[:20],
+                               directions=synthetic_dataset.directions)
+        validation_study(half, synthetic_model, sizes=(10,))
