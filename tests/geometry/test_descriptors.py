@@ -219,8 +219,12 @@ def test_bad_input(shapes, grain):
         radial_properties(np.ones((2, 50)), inward)
     with pytest.raises(ParameterError, match=r"`mean_radius` must have shape \(2,\)"):
         descriptors([grain, grain], mean_radius=[1.0])
-    with pytest.raises(ParameterError, match="`mean_radius` must be finite and positive"):
-        descriptors(grain, mean_radius=[np.nan])
+    with pytest.raises(ParameterError, match=r"`mean_radius` must be positive .* got inf for "
+                                             r"grain #1"):
+        descriptors([grain, grain], mean_radius=[np.nan, np.inf])
+    with pytest.raises(ParameterError, match="`mean_radius` must be positive .* got -1.0"):
+        descriptors(grain, mean_radius=-1.0)
+    assert np.isnan(descriptors([grain, grain], mean_radius=[np.nan, 2.0]).mean_radius[0])
     with pytest.raises(ParameterError, match="`frames` must be 2 Frame objects"):
         descriptors([grain, grain], frames=principal_frames(grain))
     with pytest.raises(ParameterError, match="`meshes` must be a TriangleMesh"):

@@ -248,6 +248,9 @@ def test_bad_input():
                                                           [1, 2, 3]])
     with pytest.raises(MeshQualityError, match="non-finite"):
         mass_properties(nan)
+    good = TriangleMesh(tet, nan.faces)
+    with pytest.raises(MeshQualityError, match=r"grain #2 \(bad\) has non-finite"):
+        mass_properties([good, good, nan.with_(name="bad"), good])
     faces = np.array([[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]])
     with pytest.raises(ParameterError, match=r"`vertices` must be a \(G, V, 3\) array"):
         shared_mass_properties(np.zeros((2, 4, 2)), faces)

@@ -144,8 +144,10 @@ def _mean_radius_array(mean_radius, n: int) -> np.ndarray:
     if r.shape != (n,):
         raise ParameterError(f"`mean_radius` must have shape ({n},), one value per grain, got "
                              f"{r.shape}")
-    if not (np.isfinite(r) & (r > 0)).all():
-        raise ParameterError(f"`mean_radius` must be finite and positive, got {r}")
+    bad = ~np.isnan(r) & ~(np.isfinite(r) & (r > 0))
+    if bad.any():
+        raise ParameterError(f"`mean_radius` must be positive and finite (NaN = unknown), got "
+                             f"{r[bad][0]} for grain #{int(np.flatnonzero(bad)[0])}")
     return r
 
 
@@ -159,7 +161,7 @@ def descriptors(meshes: TriangleMesh | Sequence[TriangleMesh], *, mean_radius=No
     meshes : TriangleMesh or sequence of G TriangleMesh
         Closed, outward-oriented grains, in any position and orientation.
     mean_radius : (G,) float array, optional
-        Mean radii from the radial sampling; NaN in the result when not given.
+        Mean radii from the radial sampling (NaN entries = unknown); all NaN when not given.
     frames : sequence of G Frame, optional
         Principal frames of the same grains, if already computed (their ``extents`` are used).
     progress : callable, optional

@@ -158,15 +158,18 @@ def _label(mesh: TriangleMesh, i: int) -> tuple:
 def _flat_batch(meshes, name: str = "meshes") -> _FlatBatch:
     meshes = _as_mesh_list(meshes, name)
     labels = tuple(_label(m, i) for i, m in enumerate(meshes))
-    for (path, desc), mesh in zip(labels, meshes, strict=True):
-        if len(mesh.faces) == 0:
-            raise MeshQualityError(path, f"{desc} has no faces")
-        if not np.isfinite(mesh.vertices).all():
-            raise MeshQualityError(path, f"{desc} has non-finite vertex coordinates")
     n_vert = np.array([len(m.vertices) for m in meshes])
     n_face = np.array([len(m.faces) for m in meshes])
+    if (n_face == 0).any():
+        path, desc = labels[int(np.flatnonzero(n_face == 0)[0])]
+        raise MeshQualityError(path, f"{desc} has no faces")
     vertex_start = np.concatenate([[0], np.cumsum(n_vert)])
     vertices = np.concatenate([m.vertices for m in meshes])
+    finite = np.isfinite(vertices).all(axis=1)
+    if not finite.all():
+        grain = int(np.searchsorted(vertex_start, np.flatnonzero(~finite)[0], side="right")) - 1
+        path, desc = labels[grain]
+        raise MeshQualityError(path, f"{desc} has non-finite vertex coordinates")
     faces = np.concatenate([m.faces for m in meshes])
     faces = faces + np.repeat(vertex_start[:-1], n_face)[:, None]
     face_grain = np.repeat(np.arange(len(meshes)), n_face)
