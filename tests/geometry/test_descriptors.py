@@ -6,7 +6,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from grainshape import MeshQualityError, ParameterError, TriangleMesh
@@ -106,7 +106,7 @@ def test_frames_argument_and_progress(stones12):
         np.testing.assert_array_equal(a[key], b[key])
 
 
-@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=15, deadline=None)
 @given(q=st.lists(st.floats(-1, 1), min_size=4, max_size=4).filter(
     lambda q: np.linalg.norm(q) > 0.1),
     shift=st.lists(st.floats(-100, 100), min_size=3, max_size=3), mirror=st.booleans())

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from grainshape import ParameterError, TriangleMesh
@@ -133,7 +133,7 @@ quaternions = st.lists(st.floats(-1, 1), min_size=4, max_size=4).filter(
 shifts = st.lists(st.floats(-100, 100), min_size=3, max_size=3)
 
 
-@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=30, deadline=None)
 @given(q=quaternions, shift=shifts, mirror=st.booleans())
 def test_alignment_invariant_irregular_grain(grain, shapes, q, shift, mirror):
     ref, ref_frame = align(grain)
@@ -147,7 +147,7 @@ def test_alignment_invariant_irregular_grain(grain, shapes, q, shift, mirror):
     assert frame.reflected == (ref_frame.reflected != mirror)
 
 
-@settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=10, deadline=None)
 @given(q=quaternions, shift=shifts, mirror=st.booleans(), index=st.integers(0, 11))
 def test_alignment_invariant_real_stones(stones12, shapes, q, shift, mirror, index):
     stone = stones12[index]
