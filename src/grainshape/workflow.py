@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from ._files import atomic_write, ensure_output_dir
-from .errors import GrainReadError, ModelFileError, ParameterError
+from .errors import ModelFileError, ParameterError
 from .mesh import TriangleMesh
 
 __all__ = [
@@ -44,7 +44,9 @@ __all__ = [
     "SUMMARY_DESCRIPTORS",
     "Generation",
     "generate",
-    "read_properties_csv",
+    "Validation",
+    "validate",
+    "export_meshes",
 ]
 
 #: Columns of every properties.csv (after ``name``), real or generated grains alike.
@@ -91,6 +93,8 @@ class Analysis:
         Inputs that could not be read.
     settings : dict
         The options of the run.
+    example : dict or None
+        Data of the radial-sampling figure for the first grain (see :func:`example_grain`).
     """
 
     dataset: object
@@ -100,6 +104,7 @@ class Analysis:
     harmonics: object = None
     failures: tuple = ()
     settings: dict = field(default_factory=dict)
+    example: dict | None = None
 
 
 def _sample_meshes(meshes, *, directions, path, jobs, scheduler, progress):
@@ -172,8 +177,10 @@ def analyze(meshes: Sequence[TriangleMesh], *, directions: int = 500, path: str 
         harmonics = pod.harmonics_comparison(dataset)
     settings = {"directions": directions, "path": path, "centered": centered,
                 "thresholds": [float(t) for t in thresholds], "seed": seed}
+    example = example_grain(meshes[0], dataset) if path == "two-stage" else None
     return Analysis(dataset=dataset, model=model, study=study, heldout=heldout,
-                    harmonics=harmonics, failures=tuple(failures), settings=settings)
+                    harmonics=harmonics, failures=tuple(failures), settings=settings,
+                    example=example)
 
 
 def write_failures_csv(failures: Sequence, path: str | os.PathLike) -> Path:
@@ -210,6 +217,8 @@ def write_analysis(analysis: Analysis, folder: str | os.PathLike) -> dict[str, P
     if analysis.harmonics is not None:
         analysis.harmonics.write_csv(folder / "harmonics.csv")
         out["harmonics.csv"] = folder / "harmonics.csv"
+    if analysis.example is not None:
+        out["example_grain.npz"] = save_example(analysis.example, folder / "example_grain.npz")
     failures_path = folder / "failures.csv"
     if analysis.failures:
         out["failures.csv"] = write_failures_csv(analysis.failures, failures_path)
@@ -263,36 +272,6 @@ def property_summary(table: dict[str, np.ndarray],
         else:
             rows.append((key, float(np.median(values)), float(values.min()), float(values.max())))
     return rows
-
-
-def read_properties_csv(path: str | os.PathLike) -> tuple[list[str], dict[str, np.ndarray]]:
-    """Read a properties.csv written by grainshape: ``(names, {column: (G,) float array})``."""
-    path = Path(path)
-    try:
-        with open(path, newline="", encoding="utf-8") as handle:
-            rows = list(csv.reader(handle))
-    except FileNotFoundError as exc:
-        raise GrainReadError(path, "no such file") from exc
-    except (OSError, UnicodeDecodeError) as exc:
-        raise GrainReadError(path, f"cannot be read ({exc})") from exc
-    if len(rows) < 2:
-        raise GrainReadError(path, "is empty: expected a header and one row per grain")
-    header, body = rows[0], rows[1:]
-    if not header or header[0] != "name":
-        raise GrainReadError(path, "is not a grainshape properties table (first column is not "
-                                   f"'name', got {header[:1]})")
-    missing = [c for c in ("volume", "area", "mean_radius") if c not in header]
-    if missing:
-        raise GrainReadError(path, f"lacks the columns {missing}")
-    names = [r[0] for r in body]
-    table = {}
-    for j, key in enumerate(header[1:], start=1):
-        try:
-            table[key] = np.array([float(r[j]) for r in body], dtype=np.float64)
-        except (ValueError, IndexError) as exc:
-            raise GrainReadError(path, f"column {key!r} has a value that is not a number "
-                                       f"({exc})") from exc
-    return names, table
 
 
 # --------------------------------------------------------------------------------------------
@@ -403,15 +382,10 @@ def generate(model_path: str | os.PathLike, *, count: int, seed: int = 0,
             else:
                 meshes_all.extend(meshes)
         reduction = None
-        if fmt == "yade":
-            files["grains_yade.txt"] = export.write_yade(
-                meshes_all, folder / "grains_yade.txt", convex=True, max_vertices=max_vertices,
-                report=folder / "polyhedra_report.csv")
-            files["deposit_yade.py"] = export.write_yade_script(folder / "deposit_yade.py",
-                                                                files["grains_yade.txt"])
-        elif fmt == "lmgc90":
-            files["lmgc90"] = export.write_lmgc90(meshes_all, folder / "lmgc90", convex=True,
-                                                  max_vertices=max_vertices)
+        if keep_meshes:
+            exported, reduction = export_meshes(meshes_all, output=folder, fmt=fmt,
+                                                max_vertices=max_vertices, convex=True)
+            files.update(exported)
         full = {k: np.concatenate(v) for k, v in columns.items()}
         export.write_properties_csv(full, names, folder / "properties.csv",
                                     columns=PROPERTY_COLUMNS)
@@ -426,3 +400,412 @@ def generate(model_path: str | os.PathLike, *, count: int, seed: int = 0,
         files[f"{len(written)} {fmt} files"] = folder
     return Generation(count=count, table=full, names=names, rejection_rate=float(rejection),
                       files=files, reduction=reduction)
+
+
+# --------------------------------------------------------------------------------------------
+# export
+
+
+def reduction_summary(report) -> tuple[tuple[str, ...], list[tuple]]:
+    """Printable ``(headers, rows)`` of a ReductionReport: median and worst change over grains."""
+    rows = []
+    for label, values in (
+        ("vertices after", report.n_vertices_after.astype(np.float64)),
+        ("relative volume change", report.relative_volume_change),
+        ("sphericity change", report.sphericity_after - report.sphericity_before),
+        ("max surface deviation / R_eq", report.max_deviation),
+    ):
+        worst = values[np.argmax(np.abs(values))] if values.size else float("nan")
+        rows.append((label, float(np.median(values)), float(worst)))
+    return ("quantity", "median", "worst"), rows
+
+
+def export_meshes(meshes: Sequence[TriangleMesh], *, output: str | os.PathLike, fmt: str = "yade",
+                  max_vertices: int | None = None, convex: bool = False,
+                  progress: Progress = None):
+    """Write grain meshes in a DEM or mesh format; return ``(files, reduction summary or None)``.
+
+    ``yade`` and ``lmgc90`` always export convex polyhedra (what their polyhedral contact laws
+    take); mesh formats keep the grains as they are unless ``convex`` or ``max_vertices`` is given.
+    The volume and shape change of hulls and reductions is written to
+    ``output/polyhedra_report.csv`` and summarised in the return value.
+    """
+    from . import export
+
+    if fmt not in ("stl", "obj", "ply", "yade", "lmgc90"):
+        raise ParameterError(f"`fmt` must be one of stl, obj, ply, yade, lmgc90, got {fmt!r}")
+    if max_vertices is not None:
+        max_vertices = _check_int(max_vertices, "max_vertices", 4)
+    folder = ensure_output_dir(output)
+    files: dict[str, Path] = {}
+    meshes = list(meshes)
+    polyhedral = fmt in ("yade", "lmgc90") or convex or max_vertices is not None
+    report = None
+    if polyhedral:
+        meshes, report = export.prepare_polyhedra(meshes, convex=fmt in ("yade", "lmgc90") or convex,
+                                                  max_vertices=max_vertices, progress=progress)
+        export.write_properties_csv(report.table(), report.names, folder / "polyhedra_report.csv")
+        files["polyhedra_report.csv"] = folder / "polyhedra_report.csv"
+    if fmt == "yade":
+        files["grains_yade.txt"] = export.write_yade(meshes, folder / "grains_yade.txt",
+                                                     convex=False)
+        files["deposit_yade.py"] = export.write_yade_script(folder / "deposit_yade.py",
+                                                            files["grains_yade.txt"])
+    elif fmt == "lmgc90":
+        files["lmgc90/"] = export.write_lmgc90(meshes, folder / "lmgc90", convex=False)
+    else:
+        paths = export.write_meshes(meshes, folder, fmt, progress=progress)
+        files[f"{len(paths)} {fmt} files"] = folder
+    return files, (None if report is None else reduction_summary(report))
+
+
+# --------------------------------------------------------------------------------------------
+# validate
+
+
+@dataclass(frozen=True)
+class Validation:
+    """Result of :func:`validate`.
+
+    Attributes
+    ----------
+    result : KSTable, list of KSTable, or ValidationReport
+    tables : list of (title, headers, rows)
+        Printable tables.
+    files : dict of str to Path
+    """
+
+    result: object
+    tables: list
+    files: dict
+
+
+_KS_HEADERS = ("descriptor", "statistic", "pvalue", "n_real", "n_other", "real_median",
+               "other_median")
+
+
+def ks_rows(table) -> list[tuple]:
+    """Printable rows of a KSTable."""
+    return [tuple(r.to_dict()[h] for h in _KS_HEADERS) for r in table.rows]
+
+
+def _properties_file(path: Path) -> Path:
+    return path / "properties.csv" if path.is_dir() else path
+
+
+def validation_summary(report) -> list[tuple]:
+    """Printable ``(title, headers, rows)`` tables of a ValidationReport."""
+    descriptors = report.radial[report.sizes[0]].descriptors
+    headers = ("set size", "rejection %", *(f"p {d}" for d in descriptors))
+    tables = []
+    for title, per_size in (("generated vs real grains (radial meshes)", report.radial),
+                            ("generated vs real grains (original meshes, exact)", report.exact)):
+        rows = [(size, 100.0 * report.rejection_rates[size],
+                 *(per_size[size].pvalue(d) if d in per_size[size].descriptors else float("nan")
+                   for d in descriptors))
+                for size in report.sizes if size in per_size]
+        if rows:
+            tables.append((f"KS p-values, {title}", headers, rows))
+    if report.heldout is not None:
+        h = report.heldout
+        tables.append((f"Held-out check: {h.n_generated} grains generated from a model of "
+                       f"{h.n_train} grains, against the {h.n_test} held out",
+                       _KS_HEADERS, ks_rows(h.vs_test)))
+    dep_rows = [(d.label, d.max_abs_diff, d.mean_abs_diff)
+                for d in (report.coefficient_dependence, report.descriptor_dependence)]
+    tables.append(("Dependence: Kendall tau, real against generated", ("pairs", "max |diff|",
+                                                                        "mean |diff|"), dep_rows))
+    var_rows = [(v.name + (" (best)" if v.name == report.best else ""), v.mean_statistic,
+                 v.min_pvalue) for v in report.variants]
+    tables.append(("Generator variants (copula/marginal): lower mean KS statistic is closer",
+                   ("variant", "mean KS statistic", "min p-value"), var_rows))
+    return tables
+
+
+def validate(real: str | os.PathLike, *, output: str | os.PathLike,
+             generated: str | os.PathLike | None = None, seed: int = 0,
+             sizes: Sequence[int] | None = None, progress: Progress = None) -> Validation:
+    """KS comparison of real grains with another set, or the full validation study of a model.
+
+    With ``generated`` (a properties.csv, or a folder holding one): two-sample KS tests of every
+    descriptor between the real and the other set. When ``real`` is an analysis folder, the other
+    set is compared with both the radial meshes of the real grains (like with like for generated
+    or reconstructed grains, which are radial meshes) and the exact original meshes.
+    Without ``generated``: :func:`grainshape.validate.validation_study` of the analysis folder's
+    model (sets of ``sizes`` grains, held-out check, dependence, generator variants).
+    Writes ``validation.json`` and ``validation.csv`` in ``output``.
+    """
+    from .validate import DEFAULT_SIZES, compare_sets, read_property_csv, validation_study
+
+    real = Path(real)
+    folder = ensure_output_dir(output)
+    files = {"validation.json": folder / "validation.json",
+             "validation.csv": folder / "validation.csv"}
+    if generated is None:
+        if not real.is_dir():
+            raise ParameterError("without --generated, REAL must be an analysis folder (with "
+                                 f"radial_dataset.npz and model.npz), got the file {real}")
+        dataset, model = load_analysis(real)
+        report = validation_study(dataset, model, sizes=tuple(sizes or DEFAULT_SIZES), rng=seed,
+                                  progress=progress)
+        report.to_json(files["validation.json"])
+        report.to_csv(files["validation.csv"])
+        return Validation(result=report, tables=validation_summary(report), files=files)
+    other = read_property_csv(_properties_file(Path(generated)))
+    references = []
+    if real.is_dir() and (real / "radial_dataset.npz").is_file():
+        from .geometry import radial_properties
+        from .radial import RadialDataset
+
+        ds = RadialDataset.load(real / "radial_dataset.npz")
+        references.append(("real radial meshes", radial_properties(ds.radii, ds.directions).table()))
+    references.append(("real original meshes", read_property_csv(_properties_file(real))))
+    tables = [compare_sets(ref, other, label=label) for label, ref in references]
+    _write_json({"comparisons": [t.to_dict() for t in tables]}, files["validation.json"])
+    with atomic_write(files["validation.csv"]) as handle:
+        writer = csv.writer(handle)
+        writer.writerow(("reference", *_KS_HEADERS))
+        for t in tables:
+            for row in ks_rows(t):
+                writer.writerow((t.label, *row))
+    printable = [(f"KS tests: {Path(generated)} against the {t.label}", _KS_HEADERS, ks_rows(t))
+                 for t in tables]
+    return Validation(result=tables, tables=printable, files=files)
+
+
+# --------------------------------------------------------------------------------------------
+# figures and report
+
+EXAMPLE_KIND = "example-grain"
+
+
+def example_grain(mesh: TriangleMesh, dataset, index: int = 0) -> dict:
+    """The data of the radial-sampling figure for one grain: aligned mesh, B1 and B2 radii."""
+    from .geometry import align
+    from .radial import cast_radii
+    from .sphere import constant_step
+
+    aligned, _ = align(mesh)
+    n_theta, n_phi = dataset.provenance["b1_shape"]
+    b1 = constant_step(int(n_theta), int(n_phi)).directions
+    return {"name": dataset.names[index], "vertices": aligned.vertices, "faces": aligned.faces,
+            "b1_directions": b1, "b1_radii": cast_radii(aligned, b1).radii,
+            "b2_radii": np.asarray(dataset.radii[index])}
+
+
+def save_example(example: dict, path: Path) -> Path:
+    from ._files import save_archive
+
+    arrays = {k: v for k, v in example.items() if k != "name"}
+    return save_archive(path, kind=EXAMPLE_KIND, format_version=1, arrays=arrays,
+                        meta={"name": example["name"]})
+
+
+def load_example(path: Path) -> dict | None:
+    from ._files import load_archive
+
+    if not path.is_file():
+        return None
+    arrays, meta, _ = load_archive(path, kind=EXAMPLE_KIND, max_version=1)
+    return {**arrays, "name": meta.get("name", "")}
+
+
+def _generated_sample(model, *, count: int, seed: int, n_meshes: int):
+    """Descriptors of ``count`` grains generated from ``model`` and meshes of the first few.
+
+    The generator's stream is prefix-stable: the first ``n_meshes`` grains of a seed are the
+    first ``n_meshes`` of the ``count`` described.
+    """
+    from .generate import GrainGenerator
+    from .geometry import radial_properties
+
+    gen = GrainGenerator(model).fit()
+    grains = gen.sample(count, seed)
+    table = radial_properties(grains.radii, model.directions_).table()
+    meshes = gen.meshes(gen.sample(n_meshes, seed)) if n_meshes else []
+    return table, meshes
+
+
+def report(folder: str | os.PathLike, *, output: str | os.PathLike | None = None,
+           generated: str | os.PathLike | None = None, figure_format: str = "png",
+           seed: int = 0, count: int = 10_000, progress=None) -> Path:
+    """Draw every figure of an analysis folder and write the self-contained HTML report.
+
+    Figures go to ``folder/figures/<stem>.<figure_format>``; the report (default
+    ``folder/report.html``) embeds them. Generated grains are those of ``generated`` (a folder
+    from ``grainshape generate``: its properties.csv and a few of its mesh files), or else
+    ``count`` grains generated from the folder's model with ``seed``.
+    """
+    from . import __version__
+    from .figures import study_figures
+    from .io import load_grains
+    from .plot import save_figure
+    from .pod import reconstruction_study
+    from .report import ReportFigure, Section, Table, write_report
+    from .validate import compare_sets, read_property_csv
+
+    if figure_format not in ("png", "svg", "pdf"):
+        raise ParameterError(f"`figure_format` must be png, svg or pdf, got {figure_format!r}")
+    folder = Path(folder)
+    dataset, model = load_analysis(folder)
+    study = reconstruction_study(dataset, model)
+    example = load_example(folder / "example_grain.npz")
+    if generated is not None:
+        gen_folder = Path(generated)
+        gen_table = read_property_csv(_properties_file(gen_folder))
+        mesh_files = sorted(p for p in gen_folder.glob("*") if p.suffix.lower() in
+                            (".stl", ".obj", ".ply"))[:8] if gen_folder.is_dir() else []
+        gen_meshes = load_grains(mesh_files).grains if mesh_files else \
+            _generated_sample(model, count=1, seed=seed, n_meshes=8)[1]
+    else:
+        gen_table, gen_meshes = _generated_sample(model, count=count, seed=seed, n_meshes=8)
+    from .geometry import radial_properties
+
+    real_radial = radial_properties(dataset.radii, dataset.directions).table()
+    ks = compare_sets(real_radial, gen_table)
+    figures = study_figures(dataset, model, study, generated_table=gen_table,
+                            generated_meshes=gen_meshes,
+                            generated_ks={r.descriptor: r.pvalue for r in ks.rows},
+                            example=example, progress=progress)
+    fig_dir = ensure_output_dir(folder / "figures")
+    for f in figures:
+        save_figure(f.figure, fig_dir / f"{f.stem}.{figure_format}", fmt=figure_format)
+
+    unit = dataset.unit
+    sections: dict[str, list] = {}
+    for f in figures:
+        sections.setdefault(f.section, []).append(ReportFigure(f.figure, caption=f.caption))
+    summary = property_summary(dataset.properties)
+    nsf = np.asarray(dataset.non_star_fraction)
+    data_text = (f"{len(dataset.names)} grains, unit {unit or 'unknown'}; "
+                 f"{int((nsf == 0).sum())} star-shaped from their centroid "
+                 f"({100 * (nsf == 0).mean():.1f} %). Radial functions on {len(dataset.directions)} "
+                 f"directions ({dataset.provenance.get('path', '')} sampling).")
+    recon_rows = study.summary_rows()
+    recon_headers = list(recon_rows[0].keys()) if recon_rows else []
+    out_sections = [
+        Section("Real grains", text=data_text, tables=[Table(
+            ("descriptor", "median", "min", "max"), summary,
+            caption="Shape descriptors of the original meshes (exact)")]),
+    ]
+    order = ["Directions on the sphere", "Shape model (POD)", "Reconstruction", "POD coefficients",
+             "Shapes of the modes", "Virtual grains"]
+    tables_of = {
+        "Shape model (POD)": [Table(("k", "energy", "error"),
+                                    [(int(k), float(e), float(r)) for k, e, r in
+                                     zip(study.energy_k[:60], study.energy[:60],
+                                         study.error[:60], strict=True)],
+                                    caption="Energy captured by the first k modes (first 60)")],
+        "Reconstruction": [Table(recon_headers, [[r[h] for h in recon_headers] for r in recon_rows],
+                                 caption="Modes per error threshold and KS tests, real against "
+                                         "reconstructed grains (radial meshes)")],
+        "Virtual grains": [Table(_KS_HEADERS, ks_rows(ks),
+                                 caption=f"KS tests: {len(next(iter(gen_table.values())))} "
+                                         "generated grains against the real grains (radial "
+                                         "meshes)")],
+    }
+    validation_json = folder / "validation.json"
+    text_of = {"Virtual grains": ("Generated grains from the empirical marginals of the POD "
+                                  "coefficients and a Gaussian copula." +
+                                  (" The validation study of this folder is in validation.json."
+                                   if validation_json.is_file() else ""))}
+    for title in order:
+        if title in sections or title in tables_of:
+            out_sections.append(Section(title, text=text_of.get(title, ()),
+                                        figures=sections.get(title, ()),
+                                        tables=tables_of.get(title, ())))
+    viewer = {"real": [_mesh_of(dataset, i) for i in range(min(4, len(dataset.names)))],
+              "generated": list(gen_meshes[:4])}
+    settings = {"folder": os.fspath(folder), "grains": len(dataset.names),
+                "directions": len(dataset.directions), "unit": unit,
+                "provenance": dataset.provenance, "model": {"modes": model.n_modes,
+                                                            "centered": model.centered},
+                "generated": os.fspath(generated) if generated else f"{count} grains, seed {seed}"}
+    path = Path(output) if output else folder / "report.html"
+    ensure_output_dir(path.parent)
+    write_report(path, title="grainshape report", sections=out_sections, settings=settings,
+                 version=__version__, viewer_grains=viewer)
+    for f in figures:
+        f.figure.clear()
+    return path
+
+
+def _mesh_of(dataset, i: int) -> TriangleMesh:
+    from .radial import radial_mesh
+
+    return radial_mesh(dataset.radii[i], dataset.directions, name=dataset.names[i])
+
+
+# --------------------------------------------------------------------------------------------
+# demo
+
+
+@dataclass(frozen=True)
+class Demo:
+    """Result of :func:`demo`.
+
+    Attributes
+    ----------
+    analysis : Analysis
+    generation : Generation
+    validation : ValidationReport
+    report : Path
+    tables : list of (title, headers, rows)
+        The generator's printable tables (the analysis prints its own).
+    files : dict of str to Path
+    """
+
+    analysis: Analysis
+    generation: Generation
+    validation: object
+    report: Path
+    tables: list
+    files: dict
+
+
+def demo(output: str | os.PathLike, *, directions: int = 500, path: str = "two-stage",
+         centered: bool = True, count: int = 10_000, seed: int = 0, fmt: str = "none",
+         max_vertices: int | None = None, copula: str | None = None, marginal: str | None = None,
+         n_modes: int | None = None, sizes: Sequence[int] | None = None, jobs: int = 1,
+         scheduler: str | None = None, figure_format: str = "png",
+         progress: Callable[[str], Progress] | None = None) -> Demo:
+    """The whole method on the embedded 132 stones, into one folder.
+
+    ``output`` receives the analysis files (see the module table), ``generated/`` the ``count``
+    generated grains (``properties.csv``, ``generator.npz``, and grain files unless ``fmt`` is
+    ``none``), ``validation.json``/``.csv`` (the validation study: sets of ``sizes`` grains,
+    held-out check, dependence, generator variants), ``figures/`` and ``report.html``.
+    ``progress`` maps a step name to a progress wrapper (or None).
+    """
+    from .datasets import stones
+    from .validate import DEFAULT_SIZES, validation_study
+
+    def bar(step):
+        return progress(step) if progress is not None else None
+
+    output = ensure_output_dir(output)
+    meshes = stones()
+    analysis = analyze(meshes, directions=directions, path=path, centered=centered, seed=seed,
+                       jobs=jobs, scheduler=scheduler, progress=bar("sampling"))
+    files = write_analysis(analysis, output)
+    generation = generate(output / "model.npz", count=count, seed=seed, output=output / "generated",
+                          fmt=fmt, max_vertices=max_vertices, copula=copula, marginal=marginal,
+                          n_modes=n_modes, progress=bar("generating"))
+    files.update({f"generated/{k}": v for k, v in generation.files.items()})
+    validation = validation_study(analysis.dataset, analysis.model,
+                                  sizes=tuple(sizes or DEFAULT_SIZES), rng=seed,
+                                  progress=bar("validating"))
+    validation.to_json(output / "validation.json")
+    validation.to_csv(output / "validation.csv")
+    files["validation.json"] = output / "validation.json"
+    files["validation.csv"] = output / "validation.csv"
+    report_path = report(output, generated=output / "generated", figure_format=figure_format,
+                         seed=seed, progress=bar("figures"))
+    files[f"figures/ ({figure_format})"] = output / "figures"
+    files["report.html"] = report_path
+    tables = [("Generated grains: shape descriptors of the "
+               f"{generation.count} grains (rejection rate {100 * generation.rejection_rate:.2f} %)",
+               ("descriptor", "median", "min", "max"), property_summary(generation.table))]
+    tables.extend(validation_summary(validation))
+    return Demo(analysis=analysis, generation=generation, validation=validation,
+                report=report_path, tables=tables, files=files)

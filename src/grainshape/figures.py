@@ -1,0 +1,172 @@
+"""The figure set of a study: which plot of :mod:`grainshape.plot` draws which data.
+
+:func:`study_figures` turns the results of a run (radial dataset, shape model, reconstruction study,
+generated grains) into the figures of the method, each with a file stem and a caption, in the
+order the report shows them. The plot functions themselves take plain arrays; this module is the
+one place that knows where each array comes from.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["StudyFigure", "study_figures", "reconstructed_tables"]
+
+
+@dataclass(frozen=True)
+class StudyFigure:
+    """One figure of a study.
+
+    Attributes
+    ----------
+    stem : str
+        File name without extension (``energy``, ``gallery``...).
+    section : str
+        Report section it belongs to.
+    caption : str
+    figure : matplotlib.figure.Figure
+    """
+
+    stem: str
+    section: str
+    caption: str
+    figure: object
+
+
+def reconstructed_tables(dataset, model, study) -> dict[float, dict[str, np.ndarray]]:
+    """Descriptors of the grains rebuilt at each error threshold of ``study``."""
+    from .geometry import radial_properties
+
+    out = {}
+    for threshold, k in zip(study.thresholds, study.n_modes, strict=True):
+        radii = model.reconstruct(None, int(k))
+        out[float(threshold)] = radial_properties(radii, dataset.directions).table()
+    return out
+
+
+def _mesh(radii, directions, name=""):
+    from .radial import radial_mesh
+
+    return radial_mesh(np.asarray(radii, dtype=np.float64), directions, name=name)
+
+
+def study_figures(dataset, model, study, *, generated_table: dict | None = None,
+                  generated_meshes: Sequence | None = None, generated_ks: dict | None = None,
+                  example: dict | None = None, n_gallery: int = 8,
+                  progress=None) -> list[StudyFigure]:
+    """Draw every figure of the method.
+
+    Parameters
+    ----------
+    dataset : RadialDataset
+        The real grains.
+    model : ShapeModel
+        Fitted on ``dataset``.
+    study : ReconstructionStudy
+        ``grainshape.pod.reconstruction_study(dataset, model)``.
+    generated_table : dict of str to (n,) arrays, optional
+        Descriptors of generated grains (e.g. 10,000 of them).
+    generated_meshes : sequence of TriangleMesh, optional
+        A few generated grains for the gallery.
+    generated_ks : dict of str to float, optional
+        KS p-value per descriptor of the generated set, written in the panels.
+    example : dict, optional
+        ``vertices, faces`` of one aligned original grain and its ``b1_directions, b1_radii`` and
+        ``b2_radii``, for the radial-sampling figure.
+    n_gallery : int
+        Real and generated grains in the gallery.
+    progress : callable, optional
+        Wraps the list of figures being drawn.
+    """
+    from . import plot
+    from .geometry import radial_properties
+    from .sphere import constant_step
+
+    ds = dataset.directions
+    unit = dataset.unit
+    real_radial = radial_properties(dataset.radii, ds).table()
+    jobs = []
+
+    b1 = None
+    if example is not None:
+        b1 = np.asarray(example["b1_directions"])
+    else:
+        n_theta, n_phi = dataset.provenance.get("b1_shape", (None, None)) or (None, None)
+        if n_theta and n_phi:
+            b1 = constant_step(int(n_theta), int(n_phi)).directions
+    if b1 is not None:
+        jobs.append(("directions", "Directions on the sphere",
+                     f"The two direction sets: B1 with a constant angular step ({len(b1)} "
+                     f"directions, crowded at the poles) and B2 spread uniformly by repulsion "
+                     f"({len(ds)} directions).",
+                     lambda: plot.directions_figure(b1, ds.directions)))
+    if example is not None:
+        jobs.append(("radial_sampling", "Directions on the sphere",
+                     f"Grain {example.get('name', '')}: the real grain in its principal frame, its "
+                     "radial function sampled on B1, interpolated onto B2, and the B2 surface.",
+                     lambda: plot.radial_interpolation_figure(
+                         example["vertices"], example["faces"], example["b1_directions"],
+                         example["b1_radii"], ds.directions, example["b2_radii"],
+                         b2_faces=ds.faces, unit=unit)))
+    jobs.append(("energy", "Shape model (POD)",
+                 f"Energy e(k) and error 1 - e(k) of the first k of {model.n_modes} modes: 90 % "
+                 f"at k = {study.n_modes_90}, 99 % at k = {study.n_modes_99}; mode 1 alone "
+                 f"{100 * study.first_mode_energy:.1f} %.",
+                 lambda: plot.energy_figure(study.energy, study.error)))
+    rebuilt = reconstructed_tables(dataset, model, study)
+    jobs.append(("reconstruction_distributions", "Reconstruction",
+                 "Surface, volume and mean radius of the real grains (radial meshes) and of the "
+                 "grains rebuilt at each POD error threshold.",
+                 lambda: plot.reconstruction_distributions_figure(real_radial, rebuilt, unit=unit)))
+    coeffs = model.coefficients_
+    n_hist = min(8, coeffs.shape[1])
+    jobs.append(("coefficients", "POD coefficients",
+                 f"Histograms of the first {n_hist} POD coefficients of the {len(coeffs)} grains.",
+                 lambda: plot.coefficient_histograms_figure(coeffs, n=n_hist, unit=unit)))
+    jobs.append(("coefficient_cdf", "POD coefficients",
+                 "Empirical CDF of the first coefficient: the exact marginal the generator samples.",
+                 lambda: plot.coefficient_cdf_figure(coeffs[:, 0], index=1, unit=unit)))
+    real_mesh = _mesh(study.grain_radii, ds, study.grain_name)
+    progressive = [_mesh(r, ds) for r in study.progressive_radii]
+    energies = [float(model.energy(int(k))) for k in study.progressive_k]
+    jobs.append(("progressive_reconstruction", "Shapes of the modes",
+                 f"Grain {study.grain_name} rebuilt from its first 1 to {len(progressive)} modes, "
+                 "beside the real grain (radial mesh of all modes).",
+                 lambda: plot.progressive_reconstruction_figure(
+                     progressive, real_mesh, n_modes=study.progressive_k, energies=energies)))
+    lam = np.asarray(model.eigenvalues_)
+    shares = lam[: len(study.modes)] / lam.sum()
+    jobs.append(("modes", "Shapes of the modes",
+                 f"The first {len(study.modes)} modes as surfaces |phi(u)| u, red where positive "
+                 "and blue where negative.",
+                 lambda: plot.modes_figure(ds.directions, ds.faces, study.modes, energies=shares)))
+    n_one = min(n_gallery, len(study.first_mode_radii))
+    one = [_mesh(study.first_mode_radii[i], ds) for i in range(n_one)]
+    jobs.append(("mode1_grains", "Shapes of the modes",
+                 f"{n_one} grains rebuilt from the mean and mode 1 alone.",
+                 lambda: plot.mode1_grains_figure(one, names=list(dataset.names[:n_one]))))
+    if generated_table is not None:
+        n_gen = len(next(iter(generated_table.values())))
+        jobs.append(("generated_distributions", "Virtual grains",
+                     f"Surface, volume and mean radius of the {len(dataset.names)} real grains "
+                     f"(radial meshes) against {n_gen} generated grains.",
+                     lambda: plot.generated_distributions_figure(real_radial, generated_table,
+                                                                 ks=generated_ks, unit=unit)))
+    if generated_meshes:
+        n_real = min(n_gallery, len(dataset.names))
+        real = [_mesh(dataset.radii[i], ds, dataset.names[i]) for i in range(n_real)]
+        gen = list(generated_meshes)[:n_gallery]
+        jobs.append(("gallery", "Virtual grains",
+                     f"{n_real} real grains (radial meshes, principal frame) beside {len(gen)} "
+                     "generated grains, shaded surfaces on one common scale.",
+                     lambda: plot.gallery_figure(real, gen, unit=unit)))
+
+    items = progress(jobs) if progress is not None else jobs
+    out = []
+    for stem, section, caption, draw in items:
+        fig, _ = draw()
+        out.append(StudyFigure(stem=stem, section=section, caption=caption, figure=fig))
+    return out

@@ -1,0 +1,202 @@
+"""The command line, end to end, on a few real stones: exit codes, files, messages, config."""
+
+from __future__ import annotations
+
+import csv
+import tomllib
+
+import numpy as np
+import pytest
+
+from grainshape.cli import build_parser, format_table, main
+from grainshape.datasets import write_stones
+
+COMMANDS = ("analyze", "generate", "validate", "export", "report", "demo")
+PROPERTY_HEADER = ["name", "volume", "area", "mean_radius", "equivalent_diameter", "elongation",
+                   "flatness", "sphericity", "convexity", "non_star_fraction"]
+
+
+def _csv(path):
+    with open(path, newline="") as handle:
+        return list(csv.DictReader(handle))
+
+
+@pytest.fixture(scope="module")
+def scans(tmp_path_factory):
+    """Eight real stones as OBJ files, plus one corrupt file beside them."""
+    folder = tmp_path_factory.mktemp("scans")
+    paths = write_stones(folder)
+    for extra in paths[8:]:
+        extra.unlink()
+    (folder / "broken.stl").write_bytes(b"solid x\nfacet normal 0 0 1\n outer loop\n vertex 0 0")
+    return folder
+
+
+@pytest.fixture(scope="module")
+def study(scans, tmp_path_factory):
+    out = tmp_path_factory.mktemp("study")
+    code = main(["analyze", str(scans), "--output", str(out), "--directions", "200", "-q"])
+    assert code == 1  # one input failed, the other eight went on
+    return out
+
+
+@pytest.mark.parametrize("command", COMMANDS)
+def test_every_subcommand_has_help_with_examples(command, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main([command, "--help"])
+    assert exc.value.code == 0
+    out = capsys.readouterr().out
+    assert "examples:" in out and f"grainshape {command}" in out
+
+
+def test_usage_errors_exit_2(capsys):
+    assert main([]) == 2
+    assert main(["analyze", "x.stl"]) == 2  # --output missing
+    assert "--output is required" in capsys.readouterr().err
+    assert main(["generate", "m.npz", "--output", "o", "--count", "abc"]) == 2
+    assert main(["frobnicate"]) == 2
+    err = capsys.readouterr().err
+    assert "invalid choice" in err and "Traceback" not in err
+
+
+def test_analyze_writes_the_documented_files(study):
+    rows = _csv(study / "properties.csv")
+    assert len(rows) == 8
+    assert list(rows[0].keys())[: len(PROPERTY_HEADER)] == PROPERTY_HEADER
+    assert {r["name"] for r in rows} == {f"stone_{i:03d}" for i in range(8)}
+    for name in ("radial_dataset.npz", "model.npz", "energy.csv", "reconstruction.csv",
+                 "failures.csv", "grainshape-config.toml"):
+        assert (study / name).is_file(), name
+    energy = _csv(study / "energy.csv")
+    assert [int(r["k"]) for r in energy] == list(range(1, len(energy) + 1))
+    e = np.array([float(r["energy"]) for r in energy])
+    assert np.all(np.diff(e) >= -1e-12) and e[-1] == pytest.approx(1.0)
+    failures = _csv(study / "failures.csv")
+    assert len(failures) == 1 and failures[0]["path"].endswith("broken.stl")
+    recon = _csv(study / "reconstruction.csv")
+    assert [float(r["threshold"]) for r in recon] == [0.001, 0.01, 0.05, 0.10, 0.15]
+    assert not list(study.glob("*.tmp"))
+
+
+def test_analyze_reports_bad_file_and_summary(scans, tmp_path, capsys):
+    code = main(["analyze", str(scans), "--output", str(tmp_path), "--directions", "100"])
+    captured = capsys.readouterr()
+    assert code == 1
+    assert "broken.stl" in captured.err and "Traceback" not in captured.err
+    assert "grains read: 8" in captured.out
+    for key in ("volume", "area", "mean_radius", "elongation", "flatness", "sphericity",
+                "convexity"):
+        assert key in captured.out
+
+
+def test_analyze_strict_stops_on_the_bad_file(scans, tmp_path, capsys):
+    code = main(["analyze", str(scans), "--output", str(tmp_path / "o"), "--strict"])
+    err = capsys.readouterr().err
+    assert code == 1
+    assert err.startswith("error: ") and "broken.stl" in err and "Traceback" not in err
+    assert not (tmp_path / "o" / "model.npz").exists()
+
+
+def test_analyze_nothing_matched(tmp_path, capsys):
+    code = main(["analyze", str(tmp_path / "none*.stl"), "--output", str(tmp_path / "o")])
+    assert code == 1
+    assert "none*.stl" in capsys.readouterr().err
+
+
+def test_generate_is_seeded_and_writes_meshes(study, tmp_path):
+    a, b, c = tmp_path / "a", tmp_path / "b", tmp_path / "c"
+    for out, seed in ((a, 4), (b, 4), (c, 5)):
+        assert main(["generate", str(study), "--count", "6", "--seed", str(seed),
+                     "--format", "stl", "--output", str(out), "-q"]) == 0
+    assert len(list(a.glob("*.stl"))) == 6
+    ra, rb, rc = (_csv(p / "properties.csv") for p in (a, b, c))
+    assert list(ra[0].keys())[: len(PROPERTY_HEADER)] == PROPERTY_HEADER
+    assert ra == rb and ra != rc
+    assert all(float(r["volume"]) > 0 for r in ra)
+    assert (a / "generator.npz").is_file()
+    from grainshape.io import load_grain
+
+    grain = load_grain(sorted(a.glob("*.stl"))[0])
+    assert len(grain.vertices) > 100
+
+
+def test_generate_bad_parameters(study, tmp_path, capsys):
+    assert main(["generate", str(study), "--count", "0", "--output", str(tmp_path / "o")]) == 2
+    assert "count" in capsys.readouterr().err
+    assert main(["generate", str(study), "--count", "5", "--modes", "999",
+                 "--output", str(tmp_path / "o")]) == 2
+    assert "n_modes" in capsys.readouterr().err
+    corrupt = tmp_path / "model.npz"
+    corrupt.write_bytes(b"PK\x03\x04 not really a zip")
+    assert main(["generate", str(corrupt), "--count", "5", "--output", str(tmp_path / "p")]) == 1
+    err = capsys.readouterr().err
+    assert str(corrupt) in err and "Traceback" not in err
+    assert not (tmp_path / "p" / "properties.csv").exists()
+
+
+def test_config_file_is_read_and_written(study, tmp_path):
+    config = tmp_path / "study.toml"
+    config.write_text('[generate]\ncount = 4\nseed = 9\nformat = "none"\n')
+    out = tmp_path / "g"
+    assert main(["generate", str(study), "--config", str(config), "--output", str(out), "-q"]) == 0
+    assert len(_csv(out / "properties.csv")) == 4
+    used = tomllib.loads((out / "grainshape-config.toml").read_text())["generate"]
+    assert used["count"] == 4 and used["seed"] == 9 and used["format"] == "none"
+    # the written config reruns the study exactly
+    again = tmp_path / "g2"
+    assert main(["generate", str(study), "--config", str(out / "grainshape-config.toml"),
+                 "--output", str(again), "-q"]) == 0
+    assert _csv(again / "properties.csv") == _csv(out / "properties.csv")
+
+
+def test_config_unknown_key_is_a_usage_error(study, tmp_path, capsys):
+    config = tmp_path / "bad.toml"
+    config.write_text("[generate]\ncolour = 3\n")
+    assert main(["generate", str(study), "--config", str(config), "--output", str(tmp_path)]) == 2
+    assert "colour" in capsys.readouterr().err
+
+
+def test_validate_real_against_generated(study, tmp_path):
+    gen = tmp_path / "gen"
+    assert main(["generate", str(study), "--count", "50", "--format", "none", "--output",
+                 str(gen), "-q"]) == 0
+    out = tmp_path / "val"
+    assert main(["validate", str(study), "--generated", str(gen), "--output", str(out), "-q"]) == 0
+    rows = _csv(out / "validation.csv")
+    descriptors = {r["descriptor"] for r in rows}
+    assert {"area", "volume", "mean_radius"} <= descriptors
+    assert all(0.0 <= float(r["pvalue"]) <= 1.0 for r in rows)
+    assert (out / "validation.json").is_file()
+
+
+def test_export_yade(study, scans, tmp_path):
+    out = tmp_path / "dem"
+    code = main(["export", *map(str, sorted(scans.glob("stone_00[0-3].obj"))), "--format", "yade",
+                 "--max-vertices", "32", "--output", str(out), "-q"])
+    assert code == 0
+    text = (out / "grains_yade.txt").read_text()
+    assert text.strip()
+    assert (out / "deposit_yade.py").is_file()
+    report = _csv(out / "polyhedra_report.csv")
+    assert len(report) == 4
+    assert all(int(r["n_vertices_after"]) <= 32 for r in report)
+
+
+def test_unwritable_output_is_a_clear_error(study, tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    assert main(["generate", str(study), "--count", "3", "--output", str(blocker / "sub")]) == 1
+    err = capsys.readouterr().err
+    assert "file" in err and "Traceback" not in err
+
+
+def test_format_table_aligns_columns():
+    text = format_table(("name", "value"), [("a", 1.5), ("bb", 22.25)])
+    lines = text.splitlines()
+    assert lines[0].startswith("name") and len({len(line) for line in lines[2:]}) == 1
+
+
+def test_parser_lists_all_commands():
+    help_text = build_parser().format_help()
+    for command in COMMANDS:
+        assert command in help_text
