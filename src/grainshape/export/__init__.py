@@ -1,0 +1,51 @@
+"""Export of grains: mesh files (STL/OBJ/PLY), convex polyhedra with few vertices, DEM codes.
+
+* :func:`write_mesh`, :func:`write_meshes`, :func:`write_collection` - STL (binary/ASCII), OBJ,
+  PLY (binary/ASCII), one grain per file or all in one file.
+* :func:`convex_hull`, :func:`convex_hulls`, :func:`convexify`, :func:`reduce_vertices`,
+  :func:`reduce_meshes`, :func:`prepare_polyhedra` and the per-grain :class:`ReductionReport`
+  (volume change, shape deviation, sphericity before/after).
+* YADE: :func:`write_yade` (``ymport.textPolyhedra`` file), :func:`write_yade_script`
+  (gravity deposition in a box), :func:`read_yade_polyhedra`, :func:`layout_grains`.
+* LMGC90: :func:`write_lmgc90` (one ``.npz`` per grain, a JSON index and a loader script for
+  ``pylmgc90.pre.rigidPolyhedron``).
+* :func:`write_properties_csv` - the CSV writer of every per-grain table of grainshape.
+
+User documentation for DEM users: docs/dem.md.
+"""
+
+from ._lmgc90 import write_lmgc90
+from ._meshfiles import MESH_FORMATS, write_collection, write_mesh, write_meshes
+from ._polyhedra import (
+    ReductionReport,
+    convex_hull,
+    convex_hulls,
+    convexify,
+    prepare_polyhedra,
+    reduce_meshes,
+    reduce_vertices,
+    surface_deviation,
+)
+from ._tables import write_properties_csv
+from ._yade import layout_grains, read_yade_polyhedra, write_yade, write_yade_script
+
+__all__ = [
+    "MESH_FORMATS",
+    "write_mesh",
+    "write_meshes",
+    "write_collection",
+    "ReductionReport",
+    "convex_hull",
+    "convex_hulls",
+    "convexify",
+    "reduce_vertices",
+    "reduce_meshes",
+    "prepare_polyhedra",
+    "surface_deviation",
+    "layout_grains",
+    "write_yade",
+    "write_yade_script",
+    "read_yade_polyhedra",
+    "write_lmgc90",
+    "write_properties_csv",
+]

@@ -1,0 +1,544 @@
+"""Convex hulls and vertex reduction of grains for polyhedral DEM contact.
+
+Polyhedral contact detection in DEM codes (YADE ``Polyhedra``, LMGC90 ``POLYR``) costs time with
+every vertex and most codes only handle convex bodies. This module turns grain meshes into convex
+polyhedra with a bounded number of vertices and reports, per grain, what that changed.
+
+Methods of :func:`reduce_vertices`
+----------------------------------
+``"hull"``
+    Greedy removal of convex-hull vertices. At each round every hull vertex ``v`` gets the cost
+    ``sum over its faces (a, b, c) of vol(tetrahedron(c_v, a, b, c))`` where ``c_v`` is the mean
+    of its neighbours: the volume between its star of triangles and the (mean) plane of its link,
+    which is the volume lost when ``v`` is removed and the hole is closed by the hull (exact for a
+    planar link). The cheapest vertices, pairwise non-adjacent, are removed and the hull rebuilt.
+    The result is always convex and keeps a subset of the original hull vertices.
+``"quadric"``
+    Quadric error edge-collapse decimation (Garland-Heckbert) by the optional dependency
+    ``fast-simplification``; keeps concavities.
+``"clustering"``
+    Vertex clustering on a regular grid whose cell size is found by bisection so that at most
+    ``max_vertices`` clusters remain; each cluster is replaced by the mean of its vertices. No
+    dependency, keeps concavities, but may produce a non-manifold surface for coarse grids.
+``"auto"``
+    ``"hull"`` when the mesh is convex (volume equal to its hull volume within 1e-9), else
+    ``"quadric"`` when ``fast-simplification`` is installed, else ``"clustering"`` (the method used
+    is recorded in the mesh notes and in the report).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import MeshQualityError, ParameterError
+from ..mesh import TriangleMesh
+from ._common import as_mesh_list, check_max_vertices, volume_area_centroid
+
+__all__ = [
+    "ReductionReport",
+    "convex_hull",
+    "convex_hulls",
+    "convexify",
+    "reduce_vertices",
+    "reduce_meshes",
+    "prepare_polyhedra",
+    "surface_deviation",
+]
+
+_METHODS = ("auto", "hull", "quadric", "clustering")
+#: Share of the excess vertices removed per round of the greedy hull reduction.
+_ROUND_FRACTION = 0.25
+#: Relative tolerance on V / V_hull for a mesh to count as convex.
+_CONVEX_TOL = 1e-9
+
+
+# --------------------------------------------------------------------------------------------
+# convex hulls
+
+
+def _hull_simplices(points: np.ndarray, label: str) -> np.ndarray:
+    """(F, 3) outward triangles of the convex hull of ``points`` (indices into ``points``)."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    if len(points) < 4:
+        raise MeshQualityError(label, f"a convex hull needs at least 4 points, got {len(points)}")
+    try:
+        hull = ConvexHull(points)
+    except (QhullError, ValueError) as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise MeshQualityError(
+            label, f"has no 3D convex hull (flat or degenerate points: {first})") from exc
+    simplices = hull.simplices.astype(np.int64, copy=True)
+    tri = points[simplices]
+    normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    flip = np.einsum("ij,ij->i", normal, hull.equations[:, :3]) < 0
+    simplices[flip] = simplices[flip][:, ::-1]
+    return simplices
+
+
+def _compact(points: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Drop the points no face uses; return the used points and the re-indexed faces."""
+    used, inverse = np.unique(faces, return_inverse=True)
+    return points[used], inverse.reshape(faces.shape).astype(np.int64)
+
+
+def _label(mesh: TriangleMesh) -> str:
+    return mesh.name or mesh.source or "grain"
+
+
+def convex_hull(mesh: TriangleMesh) -> TriangleMesh:
+    """The convex hull of a grain, as a closed outward-oriented triangle mesh.
+
+    Parameters
+    ----------
+    mesh : TriangleMesh
+        Any mesh (its faces are not used, only its vertices (V, 3)).
+
+    Returns
+    -------
+    TriangleMesh
+        Vertices (H, 3): the hull vertices (a subset of ``mesh.vertices``); faces (2H - 4, 3)
+        triangles with outward normals (coplanar hull facets are triangulated). Name, unit and
+        source are kept; a note records the step.
+
+    Raises
+    ------
+    MeshQualityError
+        The points are flat or fewer than 4 (no 3D hull).
+    """
+    if not isinstance(mesh, TriangleMesh):
+        raise ParameterError(f"`mesh` must be a TriangleMesh, got {type(mesh).__name__}")
+    simplices = _hull_simplices(mesh.vertices, _label(mesh))
+    v, f = _compact(mesh.vertices, simplices)
+    return mesh.with_(vertices=v, faces=f,
+                      notes=mesh.notes + (f"convex hull: {len(mesh.vertices)} -> {len(v)} vertices",))
+
+
+def convex_hulls(meshes: Sequence[TriangleMesh], *,
+                 progress: Callable[[Iterable], Iterable] | None = None) -> list[TriangleMesh]:
+    """:func:`convex_hull` of each grain, in order."""
+    meshes = as_mesh_list(meshes)
+    items = meshes if progress is None else progress(meshes)
+    return [convex_hull(m) for m in items]
+
+
+def _is_convex(mesh: TriangleMesh) -> bool:
+    simplices = _hull_simplices(mesh.vertices, _label(mesh))
+    hull_volume = volume_area_centroid(mesh.vertices, simplices)[0]
+    volume = volume_area_centroid(mesh.vertices, mesh.faces)[0]
+    return abs(hull_volume - volume) <= _CONVEX_TOL * abs(hull_volume)
+
+
+# --------------------------------------------------------------------------------------------
+# vertex reduction
+
+
+def _greedy_hull(points: np.ndarray, max_vertices: int, label: str,
+                 fraction: float = _ROUND_FRACTION) -> tuple[np.ndarray, np.ndarray]:
+    """Reduce the hull of ``points`` to at most ``max_vertices`` vertices (see module docstring)."""
+    pts, faces = _compact(points, _hull_simplices(points, label))
+    while len(pts) > max_vertices:
+        h = len(pts)
+        # Directed half-edges a -> b: in a closed hull every neighbour of a appears exactly once.
+        a = faces.ravel()
+        b = faces[:, [1, 2, 0]].ravel()
+        count = np.bincount(a, minlength=h).astype(np.float64)
+        link_mean = np.stack([np.bincount(a, weights=pts[b, k], minlength=h) for k in range(3)],
+                             axis=1) / count[:, None]
+        tri = pts[faces]
+        cost = np.zeros(h)
+        for k in range(3):
+            apex = link_mean[faces[:, k]]
+            d = tri - apex[:, None, :]
+            vol = np.einsum("ij,ij->i", d[:, 0], np.cross(d[:, 1], d[:, 2])) / 6.0
+            cost += np.bincount(faces[:, k], weights=np.abs(vol), minlength=h)
+        n_remove = max(1, min(h - max_vertices, int(fraction * (h - max_vertices))))
+        # Pairwise non-adjacent cheapest vertices (their costs do not interact).
+        order = np.argsort(cost, kind="stable")
+        indptr = np.concatenate([[0], np.cumsum(np.bincount(a, minlength=h))])
+        neighbours = b[np.argsort(a, kind="stable")]
+        blocked = np.zeros(h, dtype=bool)
+        remove = []
+        for v in order:
+            if blocked[v]:
+                continue
+            remove.append(v)
+            if len(remove) == n_remove:
+                break
+            blocked[v] = True
+            blocked[neighbours[indptr[v]:indptr[v + 1]]] = True
+        keep = np.ones(h, dtype=bool)
+        keep[remove] = False
+        pts = pts[keep]
+        pts, faces = _compact(pts, _hull_simplices(pts, label))
+    return pts, faces
+
+
+def _clean_faces(v: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Drop faces with a repeated vertex and duplicate faces, then unused vertices."""
+    f = f[(f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 0] != f[:, 2])]
+    if len(f) == 0:
+        return v[:0], f
+    _, first = np.unique(np.sort(f, axis=1), axis=0, return_index=True)
+    f = f[np.sort(first)]
+    return _compact(v, f)
+
+
+def _cluster(mesh: TriangleMesh, max_vertices: int) -> tuple[np.ndarray, np.ndarray]:
+    v, f = mesh.vertices, mesh.faces
+    lo = v.min(axis=0)
+    size = float(np.ptp(v, axis=0).max())
+
+    def attempt(cell: float):
+        ijk = np.floor((v - lo) / cell).astype(np.int64)
+        dims = ijk.max(axis=0) + 1
+        key = ijk[:, 0] + dims[0] * (ijk[:, 1] + dims[1] * ijk[:, 2])
+        _, label, counts = np.unique(key, return_inverse=True, return_counts=True)
+        centres = np.stack([np.bincount(label, weights=v[:, k]) for k in range(3)], 1)
+        centres /= counts[:, None]
+        return _clean_faces(centres, label[f])
+
+    # Bisection on the cell size: the largest vertex count <= max_vertices that is still a solid.
+    small, large = size * 1e-6, size * 1.0001
+    best = None
+    for _ in range(40):
+        cell = math.sqrt(small * large)
+        cv, cf = attempt(cell)
+        if len(cv) <= max_vertices:
+            large = cell
+            if len(cv) >= 4 and len(cf) >= 4:
+                best = (cv, cf)
+        else:
+            small = cell
+        if large / small < 1.01:
+            break
+    if best is None:
+        raise MeshQualityError(
+            _label(mesh), f"vertex clustering cannot keep a solid with at most {max_vertices} "
+                          "vertices; use method='hull'")
+    return best
+
+
+def _quadric(mesh: TriangleMesh, max_vertices: int) -> tuple[np.ndarray, np.ndarray]:
+    try:
+        import fast_simplification
+    except ImportError as exc:  # pragma: no cover - depends on the installation
+        raise ParameterError(
+            "`method='quadric'` needs the package fast-simplification "
+            "(pip install fast-simplification); use method='clustering' or 'hull'") from exc
+    v, f = mesh.vertices, mesh.faces
+    # A closed genus-0 surface has F = 2V - 4 faces.
+    target = max(4, 2 * max_vertices - 4)
+    for _ in range(30):
+        if target >= len(f):
+            rv, rf = _clean_faces(v, f)
+        else:
+            rv, rf = fast_simplification.simplify(np.array(v, dtype=np.float64, order="C"),
+                                                    np.array(f, dtype=np.int32, order="C"),
+                                                    target_count=target)
+            rv, rf = _clean_faces(np.asarray(rv, np.float64), np.asarray(rf, np.int64))
+        if len(rv) <= max_vertices:
+            break
+        target = max(4, target - max(2, 2 * (len(rv) - max_vertices)))
+    if len(rv) > max_vertices or len(rf) < 4:
+        raise MeshQualityError(
+            _label(mesh), f"quadric decimation cannot reach {max_vertices} vertices; "
+                          "use method='hull'")
+    return rv, rf
+
+
+def _resolve_method(mesh: TriangleMesh, method: str) -> str:
+    if method not in _METHODS:
+        raise ParameterError(f"`method` must be one of {_METHODS}, got {method!r}")
+    if method != "auto":
+        return method
+    if _is_convex(mesh):
+        return "hull"
+    try:
+        import fast_simplification  # noqa: F401
+    except ImportError:
+        return "clustering"
+    return "quadric"
+
+
+def _reduce(mesh: TriangleMesh, max_vertices: int, method: str) -> tuple[TriangleMesh, str]:
+    method = _resolve_method(mesh, method)
+    n0 = len(mesh.vertices)
+    if method == "hull":
+        v, f = _greedy_hull(mesh.vertices, max_vertices, _label(mesh))
+    elif n0 <= max_vertices:
+        return mesh, method
+    elif method == "quadric":
+        v, f = _quadric(mesh, max_vertices)
+    else:
+        v, f = _cluster(mesh, max_vertices)
+    note = f"vertices reduced ({method}): {n0} -> {len(v)} (max {max_vertices})"
+    return mesh.with_(vertices=v, faces=f, notes=mesh.notes + (note,)), method
+
+
+def reduce_vertices(mesh: TriangleMesh, max_vertices: int, *, method: str = "auto") -> TriangleMesh:
+    """A version of the grain with at most ``max_vertices`` vertices.
+
+    Parameters
+    ----------
+    mesh : TriangleMesh
+        Closed grain surface, vertices (V, 3), faces (F, 3).
+    max_vertices : int
+        Upper bound on the vertex count, at least 4.
+    method : {"auto", "hull", "quadric", "clustering"}
+        See the module docstring. ``"hull"`` always returns a convex polyhedron whose vertices
+        are a subset of the hull vertices of ``mesh`` (the hull itself when it already has few
+        enough vertices).
+
+    Returns
+    -------
+    TriangleMesh
+        Vertices (<= max_vertices, 3), outward faces; name, unit and source kept, a note added.
+
+    Raises
+    ------
+    ParameterError
+        ``max_vertices`` not an integer >= 4, unknown ``method``.
+    MeshQualityError
+        Flat input, or a method that cannot reach the bound (clustering of a tiny bound).
+    """
+    if not isinstance(mesh, TriangleMesh):
+        raise ParameterError(f"`mesh` must be a TriangleMesh, got {type(mesh).__name__}")
+    n = check_max_vertices(max_vertices)
+    if n is None:
+        raise ParameterError("`max_vertices` must be an integer >= 4, got None")
+    return _reduce(mesh, n, method)[0]
+
+
+# --------------------------------------------------------------------------------------------
+# shape change measures
+
+
+def _point_triangle_distance(p: np.ndarray, tri: np.ndarray) -> np.ndarray:
+    """(P, F) distances between points (P, 3) and triangles (F, 3, 3).
+
+    Every dot product ``(p - q) . d`` with a per-triangle point ``q`` and vector ``d`` is
+    ``p @ d - q . d``: one matrix product per quantity, no (P, F, 3) temporaries.
+    """
+    a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
+    ab, ac = b - a, c - a
+    bb = np.einsum("ij,ij->i", ab, ab)
+    cc = np.einsum("ij,ij->i", ac, ac)
+    bc = np.einsum("ij,ij->i", ab, ac)
+    den = bb * cc - bc * bc
+    ok = den > 1e-30 * np.maximum(bb * cc, 1e-300)
+    den = np.where(ok, den, 1.0)
+    d_ab = p @ ab.T - np.einsum("ij,ij->i", a, ab)
+    d_ac = p @ ac.T - np.einsum("ij,ij->i", a, ac)
+    u = (cc * d_ab - bc * d_ac) / den
+    w = (bb * d_ac - bc * d_ab) / den
+    inside = ok & (u >= 0) & (w >= 0) & (u + w <= 1)
+    n = np.cross(ab, ac)
+    nlen = np.sqrt(np.einsum("ij,ij->i", n, n))
+    plane = np.abs(p @ n.T - np.einsum("ij,ij->i", a, n)) / np.where(nlen > 0, nlen, 1.0)
+    best2 = np.where(inside, plane * plane, np.inf)
+    pp = np.einsum("ij,ij->i", p, p)[:, None]
+    for s, e in ((a, b), (b, c), (c, a)):
+        d = e - s
+        dd = np.einsum("ij,ij->i", d, d)
+        ps = p @ s.T
+        ss = np.einsum("ij,ij->i", s, s)
+        sd = p @ d.T - np.einsum("ij,ij->i", s, d)          # (p - s) . d
+        t = np.clip(sd / np.where(dd > 0, dd, 1.0), 0.0, 1.0)
+        dist2 = (pp - 2.0 * ps + ss) - 2.0 * t * sd + t * t * dd
+        best2 = np.minimum(best2, dist2)
+    return np.sqrt(np.maximum(best2, 0.0))
+
+
+def _points_to_surface(points: np.ndarray, triangles: np.ndarray) -> np.ndarray:
+    """(P,) distance of each point to the nearest triangle, in chunks of bounded memory."""
+    out = np.empty(len(points))
+    step = max(1, (1 << 21) // max(1, len(triangles)))
+    for i in range(0, len(points), step):
+        out[i:i + step] = _point_triangle_distance(points[i:i + step], triangles).min(axis=1)
+    return out
+
+
+def surface_deviation(a: TriangleMesh, b: TriangleMesh) -> float:
+    """Symmetric vertex-to-surface deviation between two surfaces (Hausdorff-like).
+
+    ``max(max over vertices of a of dist(vertex, surface b), max over vertices of b of
+    dist(vertex, surface a))``, in length units. Exact for the vertices (no sampling of face
+    interiors), so it is a lower bound of the Hausdorff distance that equals it when the farthest
+    points are vertices (always the case for a hull reduction, whose removed vertices stick out).
+    """
+    return float(max(_points_to_surface(a.vertices, b.triangles).max(),
+                     _points_to_surface(b.vertices, a.triangles).max()))
+
+
+@dataclass(frozen=True, eq=False)
+class ReductionReport:
+    """What convexification and/or vertex reduction changed, per grain (arrays of length G).
+
+    Attributes
+    ----------
+    names : tuple of str
+        Grain names.
+    method : tuple of str
+        Method used per grain ("hull-full" for an exact convex hull, "hull", "quadric",
+        "clustering", "none").
+    max_vertices : int or None
+        The requested bound (None: no reduction).
+    n_vertices_before, n_vertices_after : (G,) int64 arrays
+    volume_before, volume_after : (G,) float64 arrays
+        Exact volumes (definitions: docs/architecture.md).
+    relative_volume_change : (G,) float64 array
+        ``volume_after / volume_before - 1`` (positive for a hull, negative for a reduced hull
+        of a convex grain).
+    sphericity_before, sphericity_after : (G,) float64 arrays
+        Wadell sphericity ``pi^(1/3) (6 V)^(2/3) / A``.
+    max_deviation : (G,) float64 array
+        :func:`surface_deviation` between the input and the output grain divided by the
+        equivalent radius ``(3 V_before / 4 pi)^(1/3)``.
+    """
+
+    names: tuple[str, ...]
+    method: tuple[str, ...]
+    max_vertices: int | None
+    n_vertices_before: np.ndarray
+    n_vertices_after: np.ndarray
+    volume_before: np.ndarray
+    volume_after: np.ndarray
+    relative_volume_change: np.ndarray
+    sphericity_before: np.ndarray
+    sphericity_after: np.ndarray
+    max_deviation: np.ndarray
+
+    def table(self) -> dict[str, np.ndarray]:
+        """Per-grain columns for :func:`grainshape.export.write_properties_csv` (names apart)."""
+        return {
+            "method": np.asarray(self.method),
+            "n_vertices_before": self.n_vertices_before,
+            "n_vertices_after": self.n_vertices_after,
+            "volume_before": self.volume_before,
+            "volume_after": self.volume_after,
+            "relative_volume_change": self.relative_volume_change,
+            "sphericity_before": self.sphericity_before,
+            "sphericity_after": self.sphericity_after,
+            "max_deviation": self.max_deviation,
+        }
+
+    def summary(self) -> dict[str, float]:
+        """Means and extremes over the grains (for logs and reports)."""
+        rv = self.relative_volume_change
+        return {
+            "n_grains": len(self.names),
+            "mean_relative_volume_change": float(rv.mean()),
+            "max_abs_relative_volume_change": float(np.abs(rv).max()),
+            "mean_max_deviation": float(self.max_deviation.mean()),
+            "max_max_deviation": float(self.max_deviation.max()),
+            "mean_vertices_after": float(self.n_vertices_after.mean()),
+        }
+
+    def to_dict(self) -> dict:
+        """JSON-ready dictionary (lists of plain numbers)."""
+        d = {"names": list(self.names), "max_vertices": self.max_vertices}
+        for key, value in self.table().items():
+            d[key] = value.tolist()
+        d["summary"] = self.summary()
+        return d
+
+
+def _measure(before: list[TriangleMesh], after: list[TriangleMesh], methods: list[str],
+             max_vertices: int | None) -> ReductionReport:
+    vab = np.array([volume_area_centroid(m.vertices, m.faces)[:2] for m in before])
+    vaa = np.array([volume_area_centroid(m.vertices, m.faces)[:2] for m in after])
+
+    def sphericity(va):
+        return np.pi ** (1.0 / 3.0) * (6.0 * va[:, 0]) ** (2.0 / 3.0) / va[:, 1]
+
+    r_eq = (3.0 * vab[:, 0] / (4.0 * np.pi)) ** (1.0 / 3.0)
+    dev = np.array([0.0 if a is b else surface_deviation(a, b) for a, b in zip(before, after)])
+    return ReductionReport(
+        names=tuple(m.name for m in before),
+        method=tuple(methods),
+        max_vertices=max_vertices,
+        n_vertices_before=np.array([len(m.vertices) for m in before], dtype=np.int64),
+        n_vertices_after=np.array([len(m.vertices) for m in after], dtype=np.int64),
+        volume_before=vab[:, 0],
+        volume_after=vaa[:, 0],
+        relative_volume_change=vaa[:, 0] / vab[:, 0] - 1.0,
+        sphericity_before=sphericity(vab),
+        sphericity_after=sphericity(vaa),
+        max_deviation=dev / r_eq,
+    )
+
+
+def prepare_polyhedra(meshes: Sequence[TriangleMesh], *, convex: bool = True,
+                      max_vertices: int | None = None, method: str = "auto",
+                      progress: Callable[[Iterable], Iterable] | None = None,
+                      ) -> tuple[list[TriangleMesh], ReductionReport]:
+    """Convex hull and/or vertex reduction of each grain, with the report of what changed.
+
+    Parameters
+    ----------
+    meshes : sequence of TriangleMesh
+        G grains.
+    convex : bool
+        Replace each grain by its convex hull (before the reduction).
+    max_vertices : int, optional
+        Reduce each grain to at most this many vertices (>= 4). With ``convex=True`` the
+        reduction is the greedy hull method whatever ``method`` says.
+    method : {"auto", "hull", "quadric", "clustering"}
+        Reduction method for ``convex=False`` (see :func:`reduce_vertices`).
+    progress : callable, optional
+        Wraps the iterable of grains (e.g. a tqdm progress bar).
+
+    Returns
+    -------
+    grains : list of TriangleMesh
+        G processed grains, in order.
+    report : ReductionReport
+    """
+    meshes = as_mesh_list(meshes)
+    n = check_max_vertices(max_vertices)
+    if method not in _METHODS:
+        raise ParameterError(f"`method` must be one of {_METHODS}, got {method!r}")
+    out, methods = [], []
+    for m in (meshes if progress is None else progress(meshes)):
+        if convex and n is not None:
+            r, used = _reduce(m, n, "hull")
+        elif convex:
+            r, used = convex_hull(m), "hull-full"
+        elif n is not None:
+            r, used = _reduce(m, n, method)
+        else:
+            r, used = m, "none"
+        out.append(r)
+        methods.append(used)
+    return out, _measure(meshes, out, methods, n)
+
+
+def convexify(meshes: Sequence[TriangleMesh], *,
+              progress: Callable[[Iterable], Iterable] | None = None,
+              ) -> tuple[list[TriangleMesh], ReductionReport]:
+    """Convex hull of each grain and the relative volume change per grain.
+
+    Returns
+    -------
+    hulls : list of TriangleMesh
+        G convex hulls (see :func:`convex_hull`).
+    report : ReductionReport
+        ``relative_volume_change = V_hull / V - 1 >= 0`` (that is ``1 / convexity - 1``) and
+        ``max_deviation`` the deepest concavity relative to the equivalent radius.
+    """
+    return prepare_polyhedra(meshes, convex=True, progress=progress)
+
+
+def reduce_meshes(meshes: Sequence[TriangleMesh], max_vertices: int, *, method: str = "auto",
+                  progress: Callable[[Iterable], Iterable] | None = None,
+                  ) -> tuple[list[TriangleMesh], ReductionReport]:
+    """:func:`reduce_vertices` of each grain, with the per-grain :class:`ReductionReport`."""
+    if check_max_vertices(max_vertices) is None:
+        raise ParameterError("`max_vertices` must be an integer >= 4, got None")
+    return prepare_polyhedra(meshes, convex=False, max_vertices=max_vertices, method=method,
+                             progress=progress)
