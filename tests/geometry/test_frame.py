@@ -133,9 +133,10 @@ quaternions = st.lists(st.floats(-1, 1), min_size=4, max_size=4).filter(
 shifts = st.lists(st.floats(-100, 100), min_size=3, max_size=3)
 
 
-@settings(max_examples=30, deadline=None)
-@given(q=quaternions, shift=shifts, mirror=st.booleans())
-def test_alignment_invariant_irregular_grain(grain, shapes, q, shift, mirror):
+@settings(max_examples=40, deadline=None)
+@given(q=quaternions, shift=shifts, mirror=st.booleans(), seed=st.integers(0, 10_000))
+def test_alignment_invariant_irregular_grain(shapes, q, shift, mirror, seed):
+    grain = shapes.irregular(seed=seed, subdivisions=2)
     ref, ref_frame = align(grain)
     moved = _mirror_rotate(grain, q, shift, mirror, shapes)
     aligned, frame = align(moved)
