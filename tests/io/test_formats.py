@@ -5,10 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import trimesh
+from io_helpers import exact_volume, write_ply
 
 from grainshape.io import load_grain
-
-from io_helpers import exact_volume, write_ply
 
 
 def _same_surface(mesh, ref, *, rtol):
@@ -171,3 +170,15 @@ def test_scale_multiplies_coordinates(tmp_path, stone):
     a, b = load_grain(path), load_grain(path, scale=0.1, unit="dm")
     np.testing.assert_allclose(b.vertices, a.vertices * 0.1, rtol=1e-15)
     assert b.unit == "dm"
+
+
+def test_stl_pitfalls_upper_case_ascii_and_binary_header_starting_with_solid(tmp_path, cube):
+    text = trimesh.exchange.stl.export_stl_ascii(cube.to_trimesh()).upper()
+    path = tmp_path / "upper.stl"
+    path.write_text(text)
+    assert exact_volume(*_vf(load_grain(path))) == pytest.approx(8.0, rel=1e-6)
+    data = bytearray(trimesh.exchange.stl.export_stl(cube.to_trimesh()))
+    data[:80] = b"solid binary file whose header looks like ASCII, facet".ljust(80, b" ")
+    path = tmp_path / "solid_header.stl"
+    path.write_bytes(bytes(data))
+    assert exact_volume(*_vf(load_grain(path))) == pytest.approx(8.0, rel=1e-6)

@@ -25,6 +25,7 @@ import numpy as np
 
 from ..errors import MeshQualityError
 from ..mesh import TriangleMesh
+from ._raw import unique_rows
 
 __all__ = ["check_mesh", "signed_volumes", "volume_centroid"]
 
@@ -54,28 +55,6 @@ def volume_centroid(vertices: np.ndarray, faces: np.ndarray) -> tuple[float, np.
     tri = v[faces]  # (F, 3, 3)
     centroid = (vol[:, None] * tri.sum(axis=1)).sum(axis=0) / (4.0 * total)
     return float(total), centroid + ref
-
-
-def unique_rows(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Unique rows of an (N, k) int array via lexsort (much faster than ``np.unique(axis=0)``).
-
-    Returns ``(first, inverse, counts)``: index of the first occurrence of each unique row (in
-    lexicographic order of the rows), the (N,) unique-row id of every row, and the (U,) counts.
-    """
-    n = len(a)
-    if n == 0:
-        return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0, np.int64)
-    order = np.lexsort(a.T[::-1])
-    s = a[order]
-    new = np.ones(n, dtype=bool)
-    new[1:] = np.any(s[1:] != s[:-1], axis=1)
-    group = np.cumsum(new) - 1
-    inverse = np.empty(n, dtype=np.int64)
-    inverse[order] = group
-    starts = np.flatnonzero(new)
-    first = order[starts]  # lexsort is stable: the first occurrence comes first in its group
-    counts = np.diff(np.append(starts, n))
-    return first, inverse, counts
 
 
 def _where(mesh: TriangleMesh) -> str:

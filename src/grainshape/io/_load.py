@@ -9,8 +9,6 @@ from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
-
 from ..errors import GrainReadError, GrainshapeError, ParameterError
 from ..mesh import TriangleMesh
 from ._check import check_mesh

@@ -15,7 +15,10 @@ detected and reported as :class:`~grainshape.errors.StarShapeError`, naming the 
 share of bad triangles:
 
 * triangles that face the centre or pass through it (signed volume of the tetrahedron
-  ``(centre, a, b, c)`` <= 0; happens when the centre is outside the cloud);
+  ``(centre, a, b, c)`` <= 0), and a centre outside the points (no direction surrounds it).
+  The triangulation of the directions makes every such tetrahedron positive as long as the
+  centre is strictly inside the convex hull of the points, which the mean and every volume
+  centroid are; these two tests guard against degenerate clouds (a centre on a hull facet);
 * "fold" triangles seen edge-on from the centre: the angle between the triangle's normal and
   the ray from the centre to it exceeds ``max_fold_angle`` degrees (default 85). A star-shaped
   surface sampled densely has nearly no such triangle (an ellipsoid 1:1:10 reaches 78 degrees),

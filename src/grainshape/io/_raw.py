@@ -16,7 +16,7 @@ import numpy as np
 from ..errors import GrainReadError
 
 __all__ = ["RawGrain", "validate_raw", "fan_triangulate", "split_ragged", "parse_floats",
-           "parse_ints", "decode_text"]
+           "parse_ints", "decode_text", "unique_rows"]
 
 
 @dataclass(frozen=True)
@@ -119,6 +119,28 @@ def fan_triangulate(indices: np.ndarray, counts: np.ndarray) -> np.ndarray:
     return np.stack([indices[first], indices[first + local], indices[first + local + 1]], axis=1)
 
 
+def unique_rows(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Unique rows of an (N, k) int array via lexsort (much faster than ``np.unique(axis=0)``).
+
+    Returns ``(first, inverse, counts)``: index of the first occurrence of each unique row (in
+    lexicographic order of the rows), the (N,) unique-row id of every row, and the (U,) counts.
+    """
+    n = len(a)
+    if n == 0:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0, np.int64)
+    order = np.lexsort(a.T[::-1])
+    s = a[order]
+    new = np.ones(n, dtype=bool)
+    new[1:] = np.any(s[1:] != s[:-1], axis=1)
+    group = np.cumsum(new) - 1
+    inverse = np.empty(n, dtype=np.int64)
+    inverse[order] = group
+    starts = np.flatnonzero(new)
+    first = order[starts]  # lexsort is stable: the first occurrence comes first in its group
+    counts = np.diff(np.append(starts, n))
+    return first, inverse, counts
+
+
 def validate_raw(raw: RawGrain, path: str | os.PathLike) -> RawGrain:
     """Checks common to every format; returns ``raw`` unchanged or raises GrainReadError."""
     v = raw.vertices
@@ -130,7 +152,7 @@ def validate_raw(raw: RawGrain, path: str | os.PathLike) -> RawGrain:
         raise GrainReadError(
             path, f"{bad.size} vertices have NaN or infinite coordinates "
                   f"(first at vertex {bad[0]}: {v[bad[0]].tolist()})")
-    n_unique = len(np.unique(v, axis=0))
+    n_unique = len(unique_rows(v)[0])
     if n_unique < 4:
         raise GrainReadError(
             path, f"has fewer than 4 distinct points ({n_unique}); a grain needs a volume")

@@ -22,7 +22,7 @@ from ._raw import RawGrain, decode_text
 __all__ = ["read_stl"]
 
 _BINARY = np.dtype([("normal", "<f4", (3,)), ("vertices", "<f4", (3, 3)), ("attr", "<u2")])
-_VERTEX = re.compile(rb"^[ \t]*vertex[ \t]+([^\r\n]*)", re.MULTILINE | re.IGNORECASE)
+_VERTEX = re.compile(rb"vertex[ \t]+([^\r\n]*)")
 
 
 def read_stl(data: bytes, path: str | os.PathLike) -> RawGrain:
@@ -58,6 +58,8 @@ def _binary(data: bytes, count: int, path) -> RawGrain:
 
 def _ascii(data: bytes, path) -> RawGrain:
     decode_text(data, path)  # rejects binary junk with a clear message
+    if b"vertex" not in data:  # keywords in upper case (rare writers)
+        data = data.lower()
     lines = _VERTEX.findall(data)
     if not lines:
         raise GrainReadError(path, "ASCII STL without any 'vertex' line (empty)")
@@ -69,7 +71,7 @@ def _ascii(data: bytes, path) -> RawGrain:
                               ndmin=2, comments=None)
     except ValueError as exc:
         raise GrainReadError(path, f"bad 'vertex' line in ASCII STL ({exc})") from exc
-    n_facets = len(re.findall(rb"\bendfacet\b", data, flags=re.IGNORECASE))
+    n_facets = data.count(b"endfacet")
     if n_facets and n_facets * 3 != len(lines):
         raise GrainReadError(
             path, f"ASCII STL with {n_facets} facets but {len(lines)} vertex lines (expected 3 per facet)")
