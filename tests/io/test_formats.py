@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import struct
+
 import numpy as np
 import pytest
 import trimesh
@@ -182,3 +184,19 @@ def test_stl_pitfalls_upper_case_ascii_and_binary_header_starting_with_solid(tmp
     path = tmp_path / "solid_header.stl"
     path.write_bytes(bytes(data))
     assert exact_volume(*_vf(load_grain(path))) == pytest.approx(8.0, rel=1e-6)
+
+
+@pytest.mark.parametrize("fmt", ["ascii", "binary_little_endian"])
+def test_ply_vertex_index_name_and_extra_elements(tmp_path, cube, fmt):
+    path = write_ply(tmp_path / "c.ply", cube.vertices, cube.faces.tolist(), fmt=fmt)
+    data = path.read_bytes()
+    head, body = data.split(b"end_header\n", 1)
+    head = head.replace(b"vertex_indices", b"vertex_index")
+    # an extra element after the faces (edges with a list), which must be skipped
+    head += b"element edge 2\nproperty list uchar int vertex_pair\nproperty uchar flag\n"
+    if fmt == "ascii":
+        body += b"2 0 1 9\n2 1 2 9\n"
+    else:
+        body += struct.pack("<BiiB", 2, 0, 1, 9) + struct.pack("<BiiB", 2, 1, 2, 9)
+    path.write_bytes(head + b"end_header\n" + body)
+    assert exact_volume(*_vf(load_grain(path))) == pytest.approx(8.0, rel=1e-14)

@@ -63,11 +63,11 @@ def read_off(data: bytes, path: str | os.PathLike) -> RawGrain:
     if n_f == 0:
         return RawGrain(vertices, None, "off")
     ftok, fcounts = split_ragged(body[n_v:n_v + n_f])
-    fvals = parse_ints_prefix(ftok, fcounts, path)
+    fvals = _faces(ftok, fcounts, path)
     return RawGrain(vertices, fvals, "off")
 
 
-def parse_ints_prefix(tokens: list[str], counts: np.ndarray, path) -> np.ndarray:
+def _faces(tokens: list[str], counts: np.ndarray, path) -> np.ndarray:
     """Faces ``k i_1 .. i_k [extra]`` -> fan-triangulated (T, 3) indices."""
     starts = np.concatenate(([0], np.cumsum(counts)[:-1]))
     k = parse_ints([tokens[s] for s in starts.tolist()], path, "bad OFF face size")

@@ -83,15 +83,6 @@ def _first_bad(tokens, kind):
     return tokens[0] if tokens else ""
 
 
-def columns(tokens: list[str], counts: np.ndarray, n_cols: int) -> np.ndarray:
-    """Indices into ``tokens`` of the first ``n_cols`` tokens of every line, as an (n_lines, n_cols) array.
-
-    Lines must have at least ``n_cols`` tokens (checked by the caller).
-    """
-    starts = np.concatenate(([0], np.cumsum(counts)[:-1]))
-    return starts[:, None] + np.arange(n_cols)
-
-
 def fan_triangulate(indices: np.ndarray, counts: np.ndarray) -> np.ndarray:
     """Fan-triangulate polygons given as a flat index array and per-polygon vertex counts.
 
