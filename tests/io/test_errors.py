@@ -180,3 +180,10 @@ def test_open_mesh_is_rejected_with_counts(tmp_path, cube):
 def test_bad_scale(tmp_path, scale):
     with pytest.raises(ParameterError, match=r"`scale` must be a finite number > 0, got"):
         load_grain(tmp_path / "x.obj", scale=scale)
+
+
+def test_bad_point_row(tmp_path):
+    path = tmp_path / "cloud.csv"
+    path.write_text("x,y,z\n1,2,3\n4,5,six\n")
+    with _raises(path, r"bad point data \(the data start at line 2.*'six'"):
+        load_grain(path)

@@ -45,5 +45,6 @@ def read_points(data: bytes, path: str | os.PathLike) -> RawGrain:
         points = np.loadtxt(io.StringIO("\n".join(body)), dtype=np.float64, delimiter=delimiter,
                             usecols=(0, 1, 2), ndmin=2, comments=None)
     except ValueError as exc:
-        raise GrainReadError(path, f"bad point line after line {first + 1}: {exc}") from exc
+        raise GrainReadError(path, f"bad point data (the data start at line {first + 1}; rows "
+                                   f"counted from there): {exc}") from exc
     return RawGrain(points, None, "points")
