@@ -1,7 +1,6 @@
 import csv
 import json
 
-import numpy as np
 import pytest
 
 from grainshape.errors import ParameterError
@@ -30,6 +29,7 @@ def test_structure(report, synthetic_dataset):
     h = report.heldout
     assert (h.n_train, h.n_test, h.n_generated) == (30, 15, 200)
     assert len(set(h.test_names)) == 15 and set(h.test_names) <= set(synthetic_dataset.names)
+    assert h.train_vs_test.rows[0].n_real == 30 and h.train_vs_test.rows[0].n_other == 15
     assert [v.name for v in report.variants] == ["gaussian/exact", "independent/kde", "normal"]
     assert report.best == min(report.variants, key=lambda v: v.mean_statistic).name
     assert report.coefficient_dependence.tau_real.shape == (8, 8)

@@ -115,6 +115,9 @@ class HeldoutCheck:
         Generated vs the held-out grains (radial descriptors).
     vs_train : KSTable
         Generated vs the grains it was fitted on.
+    train_vs_test : KSTable
+        The real training grains vs the held-out ones: the reference. When the two real halves
+        already differ, no generator fitted on one can match the other better.
     test_names : tuple of str
     seed : int
     """
@@ -124,12 +127,14 @@ class HeldoutCheck:
     n_generated: int
     vs_test: KSTable
     vs_train: KSTable
+    train_vs_test: KSTable
     test_names: tuple[str, ...]
     seed: int
 
     def to_dict(self) -> dict:
         return {"n_train": self.n_train, "n_test": self.n_test, "n_generated": self.n_generated,
                 "vs_test": self.vs_test.to_dict(), "vs_train": self.vs_train.to_dict(),
+                "train_vs_test": self.train_vs_test.to_dict(),
                 "test_names": list(self.test_names), "seed": self.seed}
 
 
@@ -212,6 +217,7 @@ class ValidationReport:
             h = self.heldout
             add("held-out: generated vs test", str(h.n_generated), h.vs_test)
             add("held-out: generated vs train", str(h.n_generated), h.vs_train)
+            add("held-out: real train vs test", str(h.n_train), h.train_vs_test)
         for dep in (self.coefficient_dependence, self.descriptor_dependence):
             for what, value in (("max |tau diff|", dep.max_abs_diff),
                                 ("mean |tau diff|", dep.mean_abs_diff)):
@@ -326,7 +332,9 @@ def validation_study(dataset, model=None, *, sizes: Sequence[int] = DEFAULT_SIZE
     ds = dataset.directions
     real_radial = radial_properties(radii, ds).table()
     props = dict(getattr(dataset, "properties", {}) or {})
-    exact_desc = tuple(d for d in descriptors if d in props)
+    # Exact properties the dataset really has (a descriptor left NaN, unknown, is skipped).
+    exact_desc = tuple(d for d in descriptors if d in props
+                       and np.count_nonzero(np.isfinite(np.asarray(props[d], dtype=float))) >= 2)
     gen_rng = np.random.default_rng(rng)
 
     def seed() -> int:
@@ -372,14 +380,17 @@ def validation_study(dataset, model=None, *, sizes: Sequence[int] = DEFAULT_SIZE
         s = seed()
         table = radial_properties(sub_gen.sample(heldout_size, s).radii, ds).table()
         pick = {k: np.asarray(v) for k, v in real_radial.items()}
+        real_test = {k: v[test] for k, v in pick.items()}
+        real_train = {k: v[train] for k, v in pick.items()}
         names = tuple(getattr(dataset, "names", ()) or ())
         heldout = HeldoutCheck(
             n_train=len(train), n_test=n_test, n_generated=heldout_size,
-            vs_test=ks_table({k: v[test] for k, v in pick.items()}, table, descriptors=descriptors,
+            vs_test=ks_table(real_test, table, descriptors=descriptors,
                              label=f"held-out: generated {heldout_size} vs {n_test} test grains"),
-            vs_train=ks_table({k: v[train] for k, v in pick.items()}, table,
-                              descriptors=descriptors,
+            vs_train=ks_table(real_train, table, descriptors=descriptors,
                               label=f"held-out: generated {heldout_size} vs {len(train)} training grains"),
+            train_vs_test=ks_table(real_train, real_test, descriptors=descriptors,
+                                   label=f"held-out: {len(train)} training vs {n_test} test grains"),
             test_names=tuple(names[i] for i in test) if len(names) == n_grains else (),
             seed=s)
 
