@@ -17,9 +17,11 @@ Methods of :func:`reduce_vertices`
     Quadric error edge-collapse decimation (Garland-Heckbert) by the optional dependency
     ``fast-simplification``; keeps concavities.
 ``"clustering"``
-    Vertex clustering on a regular grid whose cell size is found by bisection so that at most
-    ``max_vertices`` clusters remain; each cluster is replaced by the mean of its vertices. No
-    dependency, keeps concavities, but may produce a non-manifold surface for coarse grids.
+    Vertex clustering on a regular grid: among 80 cell sizes from coarse to fine, the finest
+    whose clusters (each replaced by the mean of its vertices) are at most ``max_vertices`` and
+    still form a closed, consistently oriented surface. No dependency, keeps concavities, but
+    coarse grids pinch the surface: on the 500-vertex stones it fails (MeshQualityError) below
+    about 20-40 vertices, where ``"hull"`` or ``"quadric"`` are the choices.
 ``"auto"``
     ``"hull"`` when the mesh is convex (volume equal to its hull volume within 1e-9), else
     ``"quadric"`` when ``fast-simplification`` is installed, else ``"clustering"`` (the method used
@@ -188,6 +190,19 @@ def _clean_faces(v: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return _compact(v, f)
 
 
+def _is_closed(faces: np.ndarray, n_vertices: int) -> bool:
+    """Every directed edge appears once and its reverse once: closed, consistently oriented."""
+    if len(faces) < 4:
+        return False
+    d = faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2).astype(np.int64)
+    fwd = d[:, 0] * n_vertices + d[:, 1]
+    rev = d[:, 1] * n_vertices + d[:, 0]
+    fwd_sorted = np.sort(fwd)
+    if (np.diff(fwd_sorted) == 0).any():
+        return False
+    return bool(np.array_equal(fwd_sorted, np.sort(rev)))
+
+
 def _cluster(mesh: TriangleMesh, max_vertices: int) -> tuple[np.ndarray, np.ndarray]:
     v, f = mesh.vertices, mesh.faces
     lo = v.min(axis=0)
@@ -202,24 +217,22 @@ def _cluster(mesh: TriangleMesh, max_vertices: int) -> tuple[np.ndarray, np.ndar
         centres /= counts[:, None]
         return _clean_faces(centres, label[f])
 
-    # Bisection on the cell size: the largest vertex count <= max_vertices that is still a solid.
-    small, large = size * 1e-6, size * 1.0001
+    # Coarse to fine cell sizes; keep the finest closed result within the bound. (The vertex
+    # count is not monotonic in the cell size and coarse grids can pinch the surface, so every
+    # candidate is checked to be closed and consistently oriented.)
     best = None
-    for _ in range(40):
-        cell = math.sqrt(small * large)
+    for cell in size * np.geomspace(0.5, 1e-3, 80):
         cv, cf = attempt(cell)
-        if len(cv) <= max_vertices:
-            large = cell
-            if len(cv) >= 4 and len(cf) >= 4:
-                best = (cv, cf)
-        else:
-            small = cell
-        if large / small < 1.01:
-            break
+        if len(cv) > max_vertices:
+            if best is not None:
+                break
+            continue
+        if len(cv) >= 4 and _is_closed(cf, len(cv)) and (best is None or len(cv) >= len(best[0])):
+            best = (cv, cf)
     if best is None:
         raise MeshQualityError(
-            _label(mesh), f"vertex clustering cannot keep a solid with at most {max_vertices} "
-                          "vertices; use method='hull'")
+            _label(mesh), f"vertex clustering cannot keep a closed surface with at most "
+                          f"{max_vertices} vertices; use method='hull' or 'quadric'")
     return best
 
 
