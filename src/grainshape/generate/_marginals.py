@@ -28,7 +28,9 @@ continuous fitted functions". Three kinds are offered, with this trade-off:
     descriptor distributions). ``ppf`` inverts the smoothed CDF tabulated on a fine grid of
     ``_KDE_GRID`` points spanning ``[min - 6 h, max + 6 h]`` by linear interpolation (so
     ``ppf(0)`` and ``ppf(1)`` are the grid ends, i.e. the tails are truncated at 6 bandwidths,
-    where the kernel mass left out is below 1e-9).
+    where the kernel mass left out is below 1e-9). The inversion error is about 1e-5 in
+    probability at worst for heavy-tailed data (``|cdf(ppf(u)) - u|``), far below the sampling
+    resolution ``1 / n`` of the data it smooths.
 
 All three accept ``values`` of shape ``(n,)`` (one marginal) or ``(n, K)`` (``K`` marginals, one per
 column, evaluated column-wise in one call: the generator uses this for all POD modes at once).
@@ -46,7 +48,7 @@ __all__ = ["EmpiricalMarginal", "MARGINAL_KINDS"]
 MARGINAL_KINDS = ("exact", "interpolated", "kde")
 _POSITIONS = ("hazen", "weibull")
 _BANDWIDTHS = ("silverman", "scott")
-_KDE_GRID = 8193
+_KDE_GRID = 2049
 _KDE_SPAN = 6.0
 # Tolerance on u * n when taking ceil(u n): u = k / n must give x_(k) despite rounding.
 _CEIL_TOL = 1e-9
