@@ -79,10 +79,12 @@ def surface_from_points(points, *, name: str = "", source: str = "", unit: str =
         Angle in degrees between a triangle normal and the ray from the centre above which the
         triangle counts as a fold (a sign of a non-star-shaped grain). In (0, 90].
     max_fold_fraction : float
-        Share of fold triangles tolerated, in [0, 1). The default 5 % accepts the coarse real
-        stones of :func:`grainshape.datasets.stones` whose rays from the centroid cross the surface
-        once in more than 98.5 % of the directions (at most 2.2 % folds among those star-shaped
-        on 2562 directions) and rejects the two worst ones (7 % and 11 % folds). Triangles facing
+        Share of fold triangles tolerated, in [0, 1). Measured on the vertices of the 132 coarse
+        real stones of :func:`grainshape.datasets.stones` (about 500 points each): the 86 stones
+        star-shaped about their centroid on 2562 ray directions give at most 1.1 % folds; the
+        default 5 % also accepts the 44 stones whose multiply-crossed directions stay under 1.1 %
+        (at most 2.9 % folds) and rejects the two worst (1.2 % and 2.8 % of the directions cross
+        more than once; 6.6 % and 10.7 % folds). Triangles facing
         the centre are never tolerated.
 
     Returns
