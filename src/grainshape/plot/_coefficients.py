@@ -40,6 +40,8 @@ def coefficient_histograms_figure(coefficients, *, n: int = 8, bins="auto", ncol
     ParameterError
         Not a finite 2D array, fewer than 2 grains, ``n`` or ``ncols`` out of range.
     """
+    from matplotlib.ticker import MaxNLocator
+
     c = st.as_matrix(coefficients, "coefficients", min_rows=2)
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 1 <= n <= c.shape[1]:
         raise ParameterError(f"`n` must be between 1 and {c.shape[1]} (the number of "
@@ -57,10 +59,14 @@ def coefficient_histograms_figure(coefficients, *, n: int = 8, bins="auto", ncol
         values = c[:, j]
         ax.hist(values, bins=bins, color=st.CYCLE[0], alpha=0.85, edgecolor="white",
                 linewidth=0.5)
-        st.style_axes(ax, xlabel=f"$a_{{{j + 1}}}${u}", ylabel="grains" if j % ncols == 0 else "",
-                      title=f"coefficient {j + 1}")
-        ax.text(0.98, 0.96, f"mean {values.mean():.3g}\nsd {values.std(ddof=1):.3g}",
-                transform=ax.transAxes, ha="right", va="top", fontsize=st.font("small"))
+        ax.yaxis.set_major_locator(MaxNLocator(integer=True))
+        sd = values.std(ddof=1)
+        mean = values.mean()
+        mean = 0.0 if abs(mean) <= 1e-9 * max(sd, np.finfo(float).tiny) else mean
+        st.style_axes(ax, xlabel=f"$a_{{{j + 1}}}${u}", ylabel="grains" if j % ncols == 0 else "")
+        ax.set_title(f"coefficient {j + 1}", fontsize=st.font("title"), loc="left")
+        ax.set_title(f"mean {mean:.3g}, sd {sd:.3g}", fontsize=st.font("small"), loc="right",
+                     color="#555555")
         axes.append(ax)
     fig.suptitle(f"First {n} POD coefficients of {c.shape[0]} grains",
                  fontsize=st.font("title") + 1)

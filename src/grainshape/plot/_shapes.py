@@ -73,7 +73,7 @@ def progressive_reconstruction_figure(reconstructions, real, *, n_modes=None, en
     meshes = recs + [ref]
     ncols = min(ncols, len(meshes))
     nrows = -(-len(meshes) // ncols)
-    fig = st.new_figure((1.6 * ncols + 0.3, 1.75 * nrows + 0.4), fig=fig)
+    fig = st.new_figure((1.6 * ncols + 0.3, 1.45 * nrows + 0.4), fig=fig)
     axes = st.mesh_grid(fig, meshes, titles=titles, colors=colors, ncols=ncols, view=view)
     fig.suptitle("Reconstruction with an increasing number of POD modes",
                  fontsize=st.font("title") + 1)
@@ -201,7 +201,7 @@ def mode1_grains_figure(grains, *, names=None, ncols: int = 4, view=st.VIEW, fig
         raise ParameterError(f"`names` must give one name per grain ({len(meshes)}), "
                              f"got {len(names)}")
     nrows = -(-len(meshes) // ncols)
-    fig = st.new_figure((2.0 * ncols + 0.3, 2.1 * nrows + 0.4), fig=fig)
+    fig = st.new_figure((2.0 * ncols + 0.3, 1.7 * nrows + 0.4), fig=fig)
     axes = st.mesh_grid(fig, meshes, titles=names, colors=[st.MODEL_SURFACE] * len(meshes),
                         ncols=ncols, view=view)
     fig.suptitle("Grains reconstructed from the first POD mode only",
