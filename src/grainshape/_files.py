@@ -107,7 +107,8 @@ def load_archive(path: str | os.PathLike, *, kind: str,
     if path.is_dir():
         raise ModelFileError(path, "is a folder, not a file")
     try:
-        with np.load(path, allow_pickle=False) as data:
+        # The handle is ours: np.load leaves its own file open when the zip is corrupt.
+        with open(path, "rb") as handle, np.load(handle, allow_pickle=False) as data:
             files = set(data.files)
             if "__header__" not in files:
                 raise ModelFileError(path, f"not a grainshape {kind} file (no grainshape header)")

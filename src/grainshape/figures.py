@@ -93,10 +93,9 @@ def study_figures(dataset, model, study, *, generated_table: dict | None = None,
     b1 = None
     if example is not None:
         b1 = np.asarray(example["b1_directions"])
-    else:
-        n_theta, n_phi = dataset.provenance.get("b1_shape", (None, None)) or (None, None)
-        if n_theta and n_phi:
-            b1 = constant_step(int(n_theta), int(n_phi)).directions
+    elif (dataset.provenance.get("b1") or {}).get("kind") == "constant-step":
+        params = dataset.provenance["b1"]["params"]
+        b1 = constant_step(int(params["n_theta"]), int(params["n_phi"])).directions
     if b1 is not None:
         jobs.append(("directions", "Directions on the sphere",
                      f"The two direction sets: B1 with a constant angular step ({len(b1)} "

@@ -120,7 +120,29 @@ def _sample_meshes(meshes, *, directions, path, jobs, scheduler, progress):
     # serial run since each grain's radial function depends on that grain alone.
     parts = map_grains(partial(_dataset_of_one, directions=directions, path=path), list(meshes),
                        jobs=max(jobs, 1), scheduler=scheduler, progress=progress)
-    return radial.RadialDataset.concatenate(parts)
+    return _concatenate(parts)
+
+
+def _concatenate(parts):
+    """One RadialDataset of per-grain datasets built on the same direction set."""
+    from .radial import RadialDataset
+
+    first = parts[0]
+    keys = first.properties.keys()
+
+    def stack(name):
+        values = [getattr(p, name) for p in parts]
+        return None if any(v is None for v in values) else np.concatenate(values)
+
+    engines = sorted({e for p in parts for e in p.provenance.get("engine", "").split("+") if e})
+    return RadialDataset(
+        directions=first.directions, radii=np.concatenate([p.radii for p in parts]),
+        names=tuple(n for p in parts for n in p.names),
+        unit=first.unit if len({p.unit for p in parts}) == 1 else "",
+        properties={k: np.concatenate([p.properties[k] for p in parts]) for k in keys},
+        non_star_fraction=stack("non_star_fraction"), rotations=stack("rotations"),
+        centroids=stack("centroids"), reflected=stack("reflected"),
+        provenance={**first.provenance, "engine": "+".join(engines)})
 
 
 def _dataset_of_one(mesh, *, directions, path):
@@ -174,7 +196,9 @@ def analyze(meshes: Sequence[TriangleMesh], *, directions: int = 500, path: str 
     heldout = harmonics = None
     if compare:
         heldout = pod.heldout_study(dataset, rng=seed, centered=centered)
-        harmonics = pod.harmonics_comparison(dataset)
+        # Least squares on M directions determines at most M coefficients: keep (L+1)^2 <= M/2.
+        top = min(15, int(np.sqrt(len(dataset.directions) / 2)) - 1)
+        harmonics = pod.harmonics_comparison(dataset, degrees=range(0, top + 1))
     settings = {"directions": directions, "path": path, "centered": centered,
                 "thresholds": [float(t) for t in thresholds], "seed": seed}
     example = example_grain(meshes[0], dataset) if path == "two-stage" else None
@@ -586,8 +610,8 @@ def example_grain(mesh: TriangleMesh, dataset, index: int = 0) -> dict:
     from .sphere import constant_step
 
     aligned, _ = align(mesh)
-    n_theta, n_phi = dataset.provenance["b1_shape"]
-    b1 = constant_step(int(n_theta), int(n_phi)).directions
+    params = dataset.provenance["b1"]["params"]
+    b1 = constant_step(int(params["n_theta"]), int(params["n_phi"])).directions
     return {"name": dataset.names[index], "vertices": aligned.vertices, "faces": aligned.faces,
             "b1_directions": b1, "b1_radii": cast_radii(aligned, b1).radii,
             "b2_radii": np.asarray(dataset.radii[index])}
