@@ -12,7 +12,37 @@ from ..errors import ParameterError
 from ..mesh import TriangleMesh
 
 __all__ = ["as_mesh_list", "file_stems", "grid_positions", "volume_area_centroid",
-           "check_max_vertices"]
+           "check_max_vertices", "si_scale"]
+
+#: Factor from a length unit to metres.
+_TO_METRES = {"m": 1.0, "dm": 0.1, "cm": 0.01, "mm": 0.001, "um": 1e-6, "µm": 1e-6}
+
+
+def si_scale(meshes: Sequence[TriangleMesh], scale: float | None) -> float:
+    """``scale`` if given (checked > 0), else the factor from the grains' unit to metres.
+
+    Grains of unknown unit (``""``) or of mixed units need an explicit ``scale``... unless all
+    units are unknown, when 1 is used (coordinates are written as they are).
+    """
+    if scale is not None:
+        try:
+            value = float(scale)
+        except (TypeError, ValueError):
+            raise ParameterError(f"`scale` must be a number > 0, got {scale!r}") from None
+        if not math.isfinite(value) or value <= 0:
+            raise ParameterError(f"`scale` must be a finite number > 0, got {scale!r}")
+        return value
+    units = {m.unit.strip() for m in meshes}
+    if units == {""}:
+        return 1.0
+    if len(units) > 1:
+        raise ParameterError(
+            f"the grains have several units {sorted(units)}; give `scale` explicitly")
+    unit = units.pop()
+    if unit not in _TO_METRES:
+        raise ParameterError(
+            f"unknown grain unit {unit!r} (known: {', '.join(_TO_METRES)}); give `scale`")
+    return _TO_METRES[unit]
 
 _UNSAFE = re.compile(r"[^A-Za-z0-9._-]+")
 

@@ -29,7 +29,7 @@ import numpy as np
 from .._files import atomic_write, ensure_output_dir
 from .._version import __version__
 from ..mesh import TriangleMesh
-from ._common import as_mesh_list, file_stems, volume_area_centroid
+from ._common import as_mesh_list, file_stems, si_scale, volume_area_centroid
 from ._polyhedra import prepare_polyhedra
 from ._tables import write_properties_csv
 from ._yade import _positive, layout_grains
@@ -121,7 +121,7 @@ def write_lmgc90(meshes: Sequence[TriangleMesh], folder: str | os.PathLike, *,
                  convex: bool = True, max_vertices: int | None = None,
                  spacing: float | None = None, gap: float = 0.1,
                  grid: tuple[int, int, int] | None = None, origin=(0.0, 0.0, 0.0),
-                 scale: float = 1.0, rng=None, density: float = 2650.0, friction: float = 0.5,
+                 scale: float | None = None, rng=None, density: float = 2650.0, friction: float = 0.5,
                  progress: Callable[[Iterable], Iterable] | None = None) -> Path:
     """Write grains for LMGC90: one ``.npz`` per grain, a JSON index and a loader script.
 
@@ -140,8 +140,9 @@ def write_lmgc90(meshes: Sequence[TriangleMesh], folder: str | os.PathLike, *,
     spacing, gap, grid, origin, rng
         Layout of the grains on a grid, in the grains' unit (see
         :func:`grainshape.export.layout_grains`).
-    scale : float
-        Factor from the grains' unit to the output unit (e.g. 0.01 for cm -> m).
+    scale : float, optional
+        Factor from the grains' unit to the output unit. Default: to metres from the grains'
+        unit (0.01 for "cm"...), 1 for an unknown unit.
     density, friction : float
         Written into the loader script (kg/m^3, Coulomb coefficient).
     progress : callable, optional
@@ -154,7 +155,7 @@ def write_lmgc90(meshes: Sequence[TriangleMesh], folder: str | os.PathLike, *,
         :class:`~grainshape.export.ReductionReport`.
     """
     meshes = as_mesh_list(meshes)
-    scale = _positive("scale", scale)
+    scale = si_scale(meshes, scale)
     density = _positive("density", density)
     friction = _positive("friction", friction, allow_zero=True)
     folder = ensure_output_dir(folder)

@@ -30,7 +30,7 @@ from .._files import atomic_write
 from .._version import __version__
 from ..errors import GrainReadError, OutputError, ParameterError
 from ..mesh import TriangleMesh
-from ._common import as_mesh_list, grid_positions, volume_area_centroid
+from ._common import as_mesh_list, grid_positions, si_scale, volume_area_centroid
 from ._polyhedra import prepare_polyhedra
 from ._tables import write_properties_csv
 
@@ -129,7 +129,8 @@ def _polyhedron_block(index: int, v: np.ndarray, f: np.ndarray) -> str:
 def write_yade(meshes: Sequence[TriangleMesh], path: str | os.PathLike, *,
                spacing: float | None = None, gap: float = 0.1,
                grid: tuple[int, int, int] | None = None, origin=(0.0, 0.0, 0.0),
-               convex: bool = True, max_vertices: int | None = None, scale: float = 1.0,
+               convex: bool = True, max_vertices: int | None = None,
+               scale: float | None = None,
                rng=None, report: str | os.PathLike | None = None,
                progress: Callable[[Iterable], Iterable] | None = None) -> Path:
     """Write grains as a YADE polyhedra text file (``yade.ymport.textPolyhedra``).
@@ -149,8 +150,9 @@ def write_yade(meshes: Sequence[TriangleMesh], path: str | os.PathLike, *,
         Reduce each grain to at most this many vertices (greedy hull reduction when convex,
         see :func:`grainshape.export.reduce_vertices`). Polyhedral contact costs time with
         every vertex: see docs/dem.md for measured costs.
-    scale : float
-        Factor applied to the coordinates written (e.g. 0.01 for grains in cm and YADE in m).
+    scale : float, optional
+        Factor applied to the coordinates written. Default: from the grains' unit to metres
+        (YADE works in SI units): 0.01 for "cm", 0.001 for "mm", 1 for "m" or an unknown unit.
     report : path-like, optional
         Also write the per-grain :class:`~grainshape.export.ReductionReport` as CSV there.
     progress : callable, optional
@@ -162,7 +164,7 @@ def write_yade(meshes: Sequence[TriangleMesh], path: str | os.PathLike, *,
         The polyhedra file.
     """
     meshes = as_mesh_list(meshes)
-    scale = _positive("scale", scale)
+    scale = si_scale(meshes, scale)
     path = Path(path)
     if not path.parent.is_dir():
         raise OutputError(path, "the folder of the output file does not exist")
@@ -285,7 +287,7 @@ import time
 import yade
 from yade import ymport, utils
 
-POLYHEDRA_FILE = $polyhedra_file       # written by grainshape.export.write_yade
+POLYHEDRA_FILE = $polyhedra_file       # written by grainshape.export.write_yade (relative to here)
 RESULT_FILE = $result_file             # JSON summary written at the end (None: none)
 SCALE = $scale                         # factor applied to the coordinates of the file
 N_STEPS = $n_steps                     # time steps to run
@@ -444,8 +446,8 @@ def write_yade_script(path: str | os.PathLike, polyhedra_file: str | os.PathLike
     path : path-like
         The script to write.
     polyhedra_file : path-like
-        File written by :func:`write_yade`; a relative path is taken relative to the script's
-        folder when YADE runs it.
+        File written by :func:`write_yade` (absolute, or relative to the current folder); the
+        script stores its path relative to the script's own folder.
     result_file : str or None
         JSON summary file (relative to the script's folder unless absolute); None: no summary.
     scale : float
@@ -492,9 +494,11 @@ def write_yade_script(path: str | os.PathLike, polyhedra_file: str | os.PathLike
         raise ParameterError(f"`friction_deg` must be in [0, 90), got {friction_deg!r}")
     from string import Template
 
+    # Stored relative to the script's folder, so that the folder can be moved as a whole.
+    rel = os.path.relpath(os.path.abspath(polyhedra_file), os.path.abspath(path.parent))
     text = Template(_SCRIPT).substitute(
         script_name=path.name, version=__version__,
-        polyhedra_file=repr(os.fspath(polyhedra_file)),
+        polyhedra_file=repr(rel),
         result_file=repr(None if result_file is None else os.fspath(result_file)),
         n_steps=int(n_steps), record_every=int(record_every),
         **{k: repr(v) for k, v in values.items()},
