@@ -2,24 +2,17 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
 import numpy as np
 import pytest
 
+from grainshape.radial import RadialDataset
 from grainshape.sphere import fibonacci
 
 
-@dataclass(frozen=True)
-class SyntheticDataset:
-    """The fields of a RadialDataset that the POD code reads (radial.RadialDataset duck type)."""
-
-    directions: object
-    radii: np.ndarray
-    names: tuple
-    unit: str = "cm"
-    properties: dict = field(default_factory=dict)
-    provenance: dict = field(default_factory=dict)
+def synthetic_dataset(directions, radii, names, *, unit="cm", properties=None, provenance=None):
+    """A RadialDataset of synthetic grains (no meshes behind it)."""
+    return RadialDataset(directions=directions, radii=radii, names=tuple(names), unit=unit,
+                         properties=properties or {}, provenance=provenance or {})
 
 
 def ellipsoid_radii(axes: np.ndarray, directions: np.ndarray) -> np.ndarray:
@@ -56,5 +49,5 @@ def grain_set(directions):
     fine_radii = bumpy_grains(40, fine.directions, seed=7)
     props = radial_properties(fine_radii, fine).table()
     names = tuple(f"g{i:02d}" for i in range(40))
-    return SyntheticDataset(directions, radii, names, properties=props,
+    return synthetic_dataset(directions, radii, names, properties=props,
                             provenance={"source": "synthetic"})

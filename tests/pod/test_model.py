@@ -10,7 +10,7 @@ from grainshape._files import save_archive
 from grainshape.errors import ModelFileError, ParameterError
 from grainshape.pod import EnergyCurve, ShapeModel
 
-from .conftest import SyntheticDataset, ellipsoid_radii
+from .conftest import synthetic_dataset, ellipsoid_radii
 
 
 def low_rank(seed: int, g: int, m: int, r: int, *, offset: float = 3.0) -> np.ndarray:
@@ -60,7 +60,7 @@ def test_spheres_of_random_radius_closed_form(directions, rng):
     """Spheres of radius c_g: one constant mode 1/sqrt(4 pi), coefficient (c - mean c) sqrt(4 pi)."""
     c = rng.uniform(1.0, 3.0, 12)
     radii = np.repeat(c[:, None], len(directions), axis=1)
-    model = ShapeModel().fit(SyntheticDataset(directions, radii, ()))
+    model = ShapeModel().fit(synthetic_dataset(directions, radii, ()))
     assert model.n_modes == 1
     np.testing.assert_allclose(model.modes_[0], 1.0 / np.sqrt(4 * np.pi), rtol=1e-12)
     np.testing.assert_allclose(model.coefficients_[:, 0], (c - c.mean()) * np.sqrt(4 * np.pi),
@@ -275,10 +275,6 @@ def test_dataset_metadata_is_kept(grain_set):
 
 
 def test_reconstruct_mesh_is_a_closed_radial_mesh(grain_set):
-    radial = pytest.importorskip("grainshape.radial", reason="grainshape.radial not available yet")
-    if not hasattr(radial, "radial_mesh"):
-        pytest.skip("grainshape.radial.radial_mesh not available yet")
-
     model = ShapeModel().fit(grain_set)
     mesh = model.reconstruct_mesh(4)
     np.testing.assert_allclose(np.linalg.norm(mesh.vertices, axis=1), grain_set.radii[4], atol=1e-10)

@@ -7,7 +7,7 @@ import pytest
 from grainshape.errors import ParameterError
 from grainshape.pod import ShapeModel, heldout_study, reconstruction_study
 
-from .conftest import SyntheticDataset
+from .conftest import synthetic_dataset
 
 
 @pytest.fixture(scope="module")
@@ -133,7 +133,7 @@ def test_study_fits_its_own_model_and_checks_input(grain_set, directions):
         reconstruction_study(grain_set, other)
     with pytest.raises(ParameterError, match="must be a RadialDataset"):
         reconstruction_study(grain_set.radii)
-    bare = SyntheticDataset(fibonacci(200), grain_set.radii, grain_set.names)
+    bare = synthetic_dataset(fibonacci(200), grain_set.radii, grain_set.names)
     with pytest.raises(ParameterError, match="no properties of the original meshes"):
         reconstruction_study(bare)
 
@@ -195,7 +195,7 @@ def test_study_refuses_rebuilt_grains_with_negative_radii(directions):
     x = directions.directions[:, 0]
     a = np.random.default_rng(0).normal(0, 3, 12)
     radii = 0.2 + a[:, None] * x + np.abs(a)[:, None] * np.abs(x)
-    data = SyntheticDataset(directions, radii, (),
+    data = synthetic_dataset(directions, radii, (),
                             properties=radial_properties(radii, directions).table())
     model = ShapeModel().fit(data)
     assert model.n_modes == 2 and np.any(model.reconstruct(k=1) <= 0)

@@ -540,10 +540,8 @@ class ShapeModel:
             label = "reconstructed"
         radii = self.reconstruct(coeffs, k)
         kk = len(coeffs) if k is None else int(k)
-        mesh = radial_mesh(radii, ds, name=name if name is not None else f"{label}_k{kk}")
-        if self.unit_ and not mesh.unit:
-            mesh = mesh.with_(unit=self.unit_)
-        return mesh
+        return radial_mesh(radii, ds, name=name if name is not None else f"{label}_k{kk}",
+                           unit=self.unit_)
 
     # ------------------------------------------------------------------ persistence
 
