@@ -200,3 +200,14 @@ def test_ply_vertex_index_name_and_extra_elements(tmp_path, cube, fmt):
         body += struct.pack("<BiiB", 2, 0, 1, 9) + struct.pack("<BiiB", 2, 1, 2, 9)
     path.write_bytes(head + b"end_header\n" + body)
     assert exact_volume(*_vf(load_grain(path))) == pytest.approx(8.0, rel=1e-14)
+
+
+def test_obj_mixed_polygon_sizes(tmp_path):
+    v = "".join(f"v {x} {y} {z}\n" for x, y, z in
+                [(0, 0, 0), (2, 0, 0), (2, 2, 0), (0, 2, 0), (0, 0, 2), (2, 0, 2), (2, 2, 2), (0, 2, 2)])
+    f = "f 1 4 3 2\nf 5 6 7 8\nf 1 2 6 5\nf 2 3 7 6\nf 3 4 8\nf 3 8 7\nf 4 1 5\nf 4 5 8\n"
+    path = tmp_path / "mixed.obj"
+    path.write_text(v + f)
+    mesh = load_grain(path)
+    assert len(mesh.faces) == 12
+    assert exact_volume(mesh.vertices, mesh.faces) == pytest.approx(8.0, rel=1e-14)

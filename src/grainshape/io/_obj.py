@@ -49,11 +49,18 @@ def read_obj(data: bytes, path: str | os.PathLike) -> RawGrain:
     if not f_lines:
         return RawGrain(vertices, None, "obj")
 
-    tokens, counts = split_ragged(_SLASH.sub("", "\n".join(f_lines)).split("\n"))
+    ftext = _SLASH.sub("", "\n".join(f_lines))
+    try:  # fast path: every face has the same number of corners (numpy's C reader)
+        table = np.loadtxt(io.StringIO(ftext), dtype=np.int64, ndmin=2, comments=None)
+        idx, counts = table.ravel(), np.full(len(table), table.shape[1], dtype=np.int64)
+    except ValueError:  # mixed polygon sizes, or a bad token reported below
+        tokens, counts = split_ragged(ftext.split("\n"))
+        idx = None
     if counts.min() < 3:
         bad = int(np.argmin(counts))
         raise GrainReadError(path, f"face {bad + 1} has {counts[bad]} vertices, a face needs at least 3")
-    idx = parse_ints(tokens, path, "bad face index")
+    if idx is None:
+        idx = parse_ints(tokens, path, "bad face index")
     if np.any(idx == 0):
         raise GrainReadError(path, "face indices out of range: OBJ indices start at 1, got 0")
     # negative indices count back from the last vertex defined before the face line
