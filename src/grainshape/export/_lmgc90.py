@@ -29,7 +29,7 @@ import numpy as np
 from .._files import atomic_write, ensure_output_dir
 from .._version import __version__
 from ..mesh import TriangleMesh
-from ._common import as_mesh_list, file_stems, si_scale, volume_area_centroid
+from ._common import as_mesh_list, check_max_vertices, file_stems, si_scale, volume_area_centroid
 from ._polyhedra import prepare_polyhedra
 from ._tables import write_properties_csv
 from ._yade import _positive, layout_grains
@@ -155,6 +155,7 @@ def write_lmgc90(meshes: Sequence[TriangleMesh], folder: str | os.PathLike, *,
         :class:`~grainshape.export.ReductionReport`.
     """
     meshes = as_mesh_list(meshes)
+    check_max_vertices(max_vertices)
     scale = si_scale(meshes, scale)
     density = _positive("density", density)
     friction = _positive("friction", friction, allow_zero=True)
