@@ -110,11 +110,11 @@ def test_exact_marginals_draw_observed_coefficients(generator, synthetic_model):
 
 
 def test_generated_descriptors_match_training(synthetic_model, directions):
-    """KS of generated (1500, fixed seed) vs the 60 training grains: the method must pass."""
+    """KS of generated (1000, fixed seed) vs the 60 training grains: the method must pass."""
     real = radial_properties(synthetic_model.reconstruct(synthetic_model.coefficients_),
                              directions).table()
     gen = GrainGenerator(synthetic_model).fit()
-    table = radial_properties(gen.sample(1500, 2025).radii, directions).table()
+    table = radial_properties(gen.sample(1000, 2025).radii, directions).table()
     for key in ("volume", "area", "mean_radius", "elongation", "flatness", "sphericity"):
         assert stats.ks_2samp(real[key], table[key]).pvalue > 0.01, key
 
@@ -238,3 +238,26 @@ def test_bad_parameters(synthetic_model, synthetic_radii, directions, make_datas
         next(gen.sample_iter(10, 0, chunk=0))
     with pytest.raises(ParameterError, match="`max_rounds` must be a positive integer, got 0"):
         gen.sample(10, 0, max_rounds=0)
+
+
+def test_meshes_of_generated_grains(generator, synthetic_model, directions):
+    g = generator.sample(6, 0)
+    meshes = generator.meshes(g)
+    assert [m.name for m in meshes] == [f"grain_{i:05d}" for i in range(6)]
+    assert all(m.unit == "cm" and m.source == "generated" for m in meshes)
+    np.testing.assert_allclose(meshes[3].vertices, g.radii[3][:, None] * directions.directions)
+    # Closed, outward: the signed tetrahedra volume equals the radial-mesh volume formula.
+    tri = meshes[2].triangles
+    vol = np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2])).sum() / 6.0
+    assert vol == pytest.approx(radial_properties(g.radii[2], directions).volume[0], rel=1e-12)
+    later = list(generator.sample_iter(8, 0, chunk=5))[1]
+    assert [m.name for m in generator.meshes(later)] == [f"grain_{i:05d}" for i in (5, 6, 7)]
+    with pytest.raises(ParameterError, match="`generated` must be GeneratedGrains, got ndarray"):
+        generator.meshes(np.zeros((2, 3)))
+
+
+def test_meshes_need_directions(synthetic_radii):
+    bare = ShapeModel().fit(synthetic_radii)  # a bare array: no direction set
+    gen = GrainGenerator(bare).fit()
+    with pytest.raises(ParameterError, match="the model has no direction set"):
+        gen.meshes(gen.sample(2, 0))

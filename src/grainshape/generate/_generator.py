@@ -391,8 +391,8 @@ class GrainGenerator:
         unit = self._unit()
         out = []
         for i in items:
-            mesh = radial_mesh(generated.radii[i], ds, name=names[i])
-            out.append(mesh.with_(unit=unit or mesh.unit, source="generated"))
+            mesh = radial_mesh(generated.radii[i], ds, name=names[i], unit=unit)
+            out.append(mesh.with_(source="generated"))
         return out
 
     # ------------------------------------------------------------------ persistence

@@ -1,0 +1,47 @@
+"""The generator on the 132 real stones (embedded dataset): the paper's validation, Section 2.5."""
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from grainshape.datasets import stones
+from grainshape.generate import GrainGenerator
+from grainshape.geometry import radial_properties
+from grainshape.pod import ShapeModel
+from grainshape.radial import build_dataset
+
+
+@pytest.fixture(scope="module")
+def stone_model():
+    dataset = build_dataset(stones(), directions=500)
+    return dataset, ShapeModel().fit(dataset)
+
+
+def test_generated_stones_match_surface_volume_and_mean_radius(stone_model):
+    dataset, model = stone_model
+    gen = GrainGenerator(model).fit()
+    g = gen.sample(500, 2024)
+    assert g.rejection_rate < 0.05
+    assert g.radii.min() >= gen.radius_floor_ > 0
+    real = radial_properties(dataset.radii, dataset.directions).table()
+    new = radial_properties(g.radii, dataset.directions).table()
+    # The three distributions of the paper's Table 2 (S, V, Rm): no difference at the 1 % level.
+    for key in ("area", "volume", "mean_radius"):
+        assert stats.ks_2samp(real[key], new[key]).pvalue > 0.01, key
+    # Also against the exact properties of the scanned meshes.
+    for key in ("area", "volume"):
+        assert stats.ks_2samp(dataset.properties[key], new[key]).pvalue > 0.01, key
+
+
+def test_stone_coefficients_keep_their_marginals_and_dependence(stone_model):
+    _, model = stone_model
+    gen = GrainGenerator(model).fit()
+    c = gen.sample(4000, 5).coefficients
+    train = model.coefficients_
+    for k in range(8):
+        assert np.isin(c[:, k], train[:, k]).all()
+        assert stats.ks_2samp(train[:, k], c[:, k]).pvalue > 0.01
+    # The copula keeps the (small) rank correlations of the leading coefficients.
+    tau_real = np.corrcoef(stats.rankdata(train[:, :8], axis=0), rowvar=False)
+    tau_gen = np.corrcoef(stats.rankdata(c[:, :8], axis=0), rowvar=False)
+    assert np.abs(tau_real - tau_gen).max() < 0.15
