@@ -46,6 +46,7 @@ __all__ = [
     "map_grains",
     "map_chunks",
     "plan_chunks",
+    "sample_chunks",
     "Chunk",
     "DEFAULT_CHUNK_SIZE",
 ]
@@ -499,3 +500,52 @@ def map_chunks(func: Callable[[Chunk], Any], n: int, *, seed,
     chunks = plan_chunks(n, seed=seed, chunk_size=chunk_size)
     return map_grains(func, chunks, jobs=jobs, scheduler=scheduler, progress=progress,
                       chunksize=1, on_error=on_error, connect_timeout=connect_timeout)
+
+
+def _sample_one_chunk(generator, reduce, chunk: Chunk):
+    grains = generator.sample(chunk.size, chunk.rng())
+    return grains if reduce is None else reduce(grains)
+
+
+def sample_chunks(generator, n: int, *, seed, chunk_size: int = DEFAULT_CHUNK_SIZE,
+                  reduce: Callable[[Any], Any] | None = None, jobs: int = 1, scheduler=None,
+                  progress: Callable[[Iterable], Iterable] | None = None,
+                  connect_timeout: float = 10.0) -> list:
+    """Generate ``n`` virtual grains on fixed seeded chunks, identical for any ``jobs``/scheduler.
+
+    Chunk ``i`` (grains ``i * chunk_size ...``) is ``generator.sample(size, chunk.rng())`` with
+    the ``i``-th spawned child of ``SeedSequence(seed)``; see :func:`plan_chunks`. This is *not*
+    the single-stream ``GrainGenerator.sample(n, seed)`` (a different, equally valid draw): a
+    program that offers ``--jobs`` should use this function for every ``jobs``, including 1, so
+    that its output does not depend on the number of workers.
+
+    Parameters
+    ----------
+    generator : GrainGenerator
+        A fitted generator (anything with ``sample(n, rng)``); pickled to each worker.
+    n : int
+        Number of grains.
+    seed, chunk_size
+        As in :func:`plan_chunks`.
+    reduce : callable, optional
+        Top-level function applied in the worker to each chunk's ``GeneratedGrains`` (e.g. to
+        keep only volumes, areas and mean radii so that radii never travel back). Default:
+        return the ``GeneratedGrains`` themselves.
+    jobs, scheduler, progress, connect_timeout
+        As in :func:`map_grains` (``progress`` ticks once per chunk).
+
+    Returns
+    -------
+    list
+        One entry per chunk, in order: ``GeneratedGrains`` or ``reduce(GeneratedGrains)``.
+    """
+    if not callable(getattr(generator, "sample", None)):
+        raise ParameterError(f"`generator` must have a sample(n, rng) method, got "
+                             f"{type(generator).__name__}")
+    if reduce is not None and not callable(reduce):
+        raise ParameterError(f"`reduce` must be callable or None, got {type(reduce).__name__}")
+    import functools
+
+    return map_chunks(functools.partial(_sample_one_chunk, generator, reduce), n, seed=seed,
+                      chunk_size=chunk_size, jobs=jobs, scheduler=scheduler, progress=progress,
+                      connect_timeout=connect_timeout)
