@@ -11,10 +11,10 @@
 
 from ._directions import (
     DirectionSet,
+    barycentric_weights,
     constant_step,
     constant_step_for,
     fibonacci,
-    barycentric_weights,
     solid_angles,
     triangulate,
     voronoi_weights,

@@ -1,0 +1,27 @@
+"""Radial distance functions r(direction) of grains, and the radial dataset.
+
+* :func:`cast_radii` -> :class:`RaySample`: outermost surface crossing along unit directions,
+  with a flag for rays that cross more than once (engines "embree" and "numpy").
+* :func:`interpolate` / :func:`interpolation_matrix`: linear (barycentric) interpolation from one
+  direction set's triangulation onto other directions (B1 -> B2).
+* :class:`RadialDataset`: radii (grains x directions) of aligned grains, exact properties of the
+  original meshes, non-star fractions, frames, provenance; save / load / CSV / subset.
+* :func:`build_dataset`: align and sample many grains ("two-stage" or "direct" path).
+* :func:`radial_mesh`: the star-shaped mesh of one radial function.
+"""
+
+from ._dataset import CSV_COLUMNS, RadialDataset, build_dataset, radial_mesh
+from ._interpolate import interpolate, interpolation_matrix
+from ._rays import ENGINES, RaySample, cast_radii
+
+__all__ = [
+    "RaySample",
+    "cast_radii",
+    "ENGINES",
+    "interpolate",
+    "interpolation_matrix",
+    "RadialDataset",
+    "build_dataset",
+    "radial_mesh",
+    "CSV_COLUMNS",
+]
