@@ -10,7 +10,7 @@ from grainshape._files import save_archive
 from grainshape.errors import ModelFileError, ParameterError
 from grainshape.pod import EnergyCurve, ShapeModel
 
-from .conftest import synthetic_dataset, ellipsoid_radii
+from .conftest import ellipsoid_radii, synthetic_dataset
 
 
 def low_rank(seed: int, g: int, m: int, r: int, *, offset: float = 3.0) -> np.ndarray:
