@@ -3,69 +3,27 @@ held-out error. Prints the tables; ``--csv DIR`` also writes them as CSV files.
 
     .venv/bin/python benchmarks/shape_model_study.py [--directions 500] [--csv DIR]
 
-The radial dataset comes from ``grainshape.radial.build_dataset(grainshape.datasets.stones())``.
-When ``grainshape.radial`` is not available, a temporary dataset is built here instead: each stone
-is aligned to its principal frame (``grainshape.geometry.align``) and the outermost crossing of
-the ray from its centroid along each B2 direction is found with trimesh (no B1 stage).
+The radial dataset comes from ``grainshape.radial.build_dataset(grainshape.datasets.stones())``
+(B2 = repulsion(M), cached after the first run). Timings of the fit depend strongly on BLAS
+threads on a busy machine; ``--blas-threads 1`` pins them (threadpoolctl).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 
-@dataclass(frozen=True)
-class _TemporaryDataset:
-    directions: object
-    radii: np.ndarray
-    names: tuple
-    unit: str = "cm"
-    properties: dict = field(default_factory=dict)
-    provenance: dict = field(default_factory=dict)
-
-
-def _temporary_dataset(meshes, directions):
-    from grainshape.geometry import align, descriptors
-
-    radii = np.empty((len(meshes), len(directions)))
-    aligned = []
-    for g, mesh in enumerate(meshes):
-        moved, _ = align(mesh)
-        aligned.append(moved)
-        tm = moved.to_trimesh()
-        d = directions.directions
-        loc, ray, _ = tm.ray.intersects_location(np.zeros_like(d), d, multiple_hits=True)
-        dist = np.einsum("ij,ij->i", loc, d[ray])
-        best = np.zeros(len(d))
-        np.maximum.at(best, ray, dist)
-        if np.any(best <= 0):
-            raise RuntimeError(f"{mesh.name}: {int((best <= 0).sum())} rays miss the surface")
-        radii[g] = best
-    mean_radius = radii @ directions.weights / (4 * np.pi)
-    props = descriptors(aligned, mean_radius=mean_radius).table()
-    return _TemporaryDataset(directions, radii, tuple(m.name for m in meshes), "cm", props,
-                             {"source": "benchmark fallback: trimesh rays on aligned stones"})
-
-
 def load_dataset(m: int):
     from grainshape.datasets import stones
+    from grainshape.radial import build_dataset
 
-    meshes = stones()
-    try:
-        from grainshape.radial import build_dataset
-    except ImportError:
-        build_dataset = None
-    if build_dataset is not None:
-        return build_dataset(meshes, directions=m), "grainshape.radial.build_dataset"
-    from grainshape.sphere import repulsion
-
-    return _temporary_dataset(meshes, repulsion(m)), "temporary (benchmark fallback, trimesh rays)"
+    return build_dataset(stones(), directions=m), "grainshape.radial.build_dataset, two-stage"
 
 
 def _fmt(v) -> str:
@@ -81,12 +39,24 @@ def _table(title: str, rows: list[dict], columns: list[str]) -> str:
 
 
 def main(argv=None) -> int:
-    from grainshape.pod import ShapeModel, harmonics_comparison, heldout_study, reconstruction_study
-
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--directions", type=int, default=500)
     parser.add_argument("--csv", type=Path, default=None, help="folder for the CSV tables")
+    parser.add_argument("--blas-threads", type=int, default=None,
+                        help="limit BLAS threads (threadpoolctl) for stable timings")
     args = parser.parse_args(argv)
+    limit = contextlib.nullcontext()
+    if args.blas_threads is not None:
+        from threadpoolctl import threadpool_limits
+
+        limit = threadpool_limits(limits=args.blas_threads, user_api="blas")
+    with limit:
+        return _run(args)
+
+
+def _run(args) -> int:
+    from grainshape.pod import ShapeModel, harmonics_comparison, heldout_study, reconstruction_study
+
     out = []
 
     t0 = time.perf_counter()

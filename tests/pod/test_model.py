@@ -403,6 +403,9 @@ def test_bad_radii(directions):
         ShapeModel().fit(radii.reshape(3, 2, 100))
     with pytest.raises(ParameterError, match="no variance: every grain has the same radii"):
         ShapeModel().fit(np.ones((4, 10)))
+    same = np.tile(0.1 * np.random.default_rng(0).uniform(1, 3, 10), (7, 1))  # mean rounds off
+    with pytest.raises(ParameterError, match="no variance: every grain has the same radii"):
+        ShapeModel(method="direct").fit(same)
     with pytest.raises(ParameterError, match="no variance: every radius is zero"):
         ShapeModel(centered=False).fit(np.zeros((4, 10)))
     with pytest.raises(ParameterError, match="numeric"):

@@ -224,6 +224,10 @@ class ShapeModel:
         mean = radii.mean(axis=0) if self.centered else np.zeros(m)
         sqrt_w = np.sqrt(w)
         xw = (radii - mean) * sqrt_w
+        # Variation below 1e-10 of the radii (RMS) is round-off of the mean, not shape.
+        floor = 1e-20 * float(((radii**2) @ w).sum())
+        if float((xw**2).sum()) <= floor:
+            self._no_variance()
         method = self.method
         if method == "auto":
             method = "snapshots" if m > n_grains else "direct"
@@ -235,20 +239,20 @@ class ShapeModel:
             # direct-SVD accuracy at O(G M K) extra cost.
             vals, vecs = np.linalg.eigh(xw @ xw.T)
             vals, vecs = vals[::-1], vecs[:, ::-1]
-            if not len(vals) or vals[0] <= 0:
-                self._no_variance()
             keep = vals > self.rank_tol * vals[0]
             v0 = (vecs[:, keep].T @ xw) / np.sqrt(vals[keep])[:, None]  # (K, M), nearly orthonormal
             # Cholesky QR: v0 is orthonormal to ~eps s_1^2 / s_K^2, so its Gram is well conditioned
-            chol = np.linalg.cholesky(v0 @ v0.T)
-            q = np.linalg.solve(chol, v0)  # (K, M) orthonormal rows spanning the row space
-            _, s_all, wt = np.linalg.svd(xw @ q.T, full_matrices=False)
-            vt = wt @ q
-        else:
+            try:
+                chol = np.linalg.cholesky(v0 @ v0.T)
+            except np.linalg.LinAlgError:  # cannot happen for rank_tol >~ 1e-14; stay correct
+                method = "direct"
+            else:
+                q = np.linalg.solve(chol, v0)  # (K, M) orthonormal rows spanning the row space
+                _, s_all, wt = np.linalg.svd(xw @ q.T, full_matrices=False)
+                vt = wt @ q
+        if method == "direct":
             _, s_all, vt = np.linalg.svd(xw, full_matrices=False)
         lam = s_all**2
-        if not len(lam) or lam[0] <= 0:
-            self._no_variance()
         keep = lam > self.rank_tol * lam[0]
         s, vw = s_all[keep], vt[keep]
         modes = vw / sqrt_w
