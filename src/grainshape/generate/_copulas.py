@@ -15,13 +15,16 @@ uniforms whose joint law carries the dependence; the marginals then turn them in
 * :class:`MultivariateNormalModel` -- no copula: the coefficients themselves are drawn from a
   normal distribution with their mean and covariance (normal marginals too).
 
-**Rank deficiency.** With ``G`` grains, a correlation matrix estimated from ``G`` rows has rank at
-most ``G - 1``; keeping ``K = G - 1`` POD modes (all of them, as the paper does) gives a singular or
-nearly singular matrix, and sampling error can make it slightly indefinite. Every fitted
-correlation matrix is therefore passed through :func:`nearest_correlation`, whose eigenvalues are
-floored at ``eigenvalue_floor`` (default ``1e-6``): in the directions the data do not span, the
-copula draws a tiny independent component instead of failing (its effect on the uniforms is of
-order ``sqrt(1e-6) = 1e-3`` in normal-score units).
+**Rank deficiency.** A correlation matrix estimated from ``G`` rows has rank at most ``G - 1``:
+with ``K >= G`` columns (an uncentred model keeping all ``G`` modes, or more modes than grains)
+it is singular, and with ``K`` close to ``G - 1`` it can be ill-conditioned; Kendall-based
+estimates (``sin(pi tau / 2)``) can even be indefinite. Every fitted correlation matrix is
+therefore passed through :func:`nearest_correlation`, whose eigenvalues are floored at
+``eigenvalue_floor`` (default ``1e-6``): in the directions the data do not span, the copula draws
+a tiny independent component instead of failing (of order ``sqrt(1e-6) = 1e-3`` in normal-score
+units). ``GaussianCopula.raw_min_eigenvalue_`` records whether the repair acted. (On the 132
+embedded stones with all 131 modes the normal-score correlation is well conditioned: its smallest
+eigenvalue is about 0.6, since POD coefficients are uncorrelated by construction.)
 
 Each model has ``fit(coefficients) -> self``, ``sample(n, rng)``, ``to_arrays() -> dict`` and
 ``from_arrays(arrays)`` (to store a fitted model in an archive).

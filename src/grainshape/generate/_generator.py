@@ -9,9 +9,11 @@ a multivariate normal -- and maps them to radial functions ``r = mean + a @ mode
 negative radius (the surface would pass through the centre: not a grain). Every generated grain
 whose radii are not all finite and at least ``radius_floor`` is rejected and redrawn. The default
 floor is ``DEFAULT_FLOOR_FRACTION = 5 %`` of the smallest radius of the training grains (all of
-their directions): real ballast grains never come that close to their centroid (the smallest
-radius of a grain is about half its mean radius for crushed stones), so the floor removes only
-non-physical, nearly pinched shapes and does not truncate the distribution of plausible grains.
+their directions): real grains never come that close to their centroid (on the 132 embedded
+stones the smallest radius of a grain is 0.30 to 0.53 (median) of its mean radius, and the floor
+is 0.057 cm for mean radii near 4.8 cm), so the floor removes only non-physical, nearly pinched
+or inverted shapes and does not truncate the distribution of plausible grains (about 0.1 % of
+the candidates are rejected on the stones with the default generator).
 The rejection rate is reported with every sample; above ``MAX_REJECTION = 99 %`` sampling stops
 with a :class:`~grainshape.errors.GrainshapeError`.
 
