@@ -501,3 +501,12 @@ def test_rotated_or_mirrored_grains_give_permuted_modes(transform):
     moved_modes = a.modes_[:top, np.argsort(perm)]
     signs = np.sign(np.sum(moved_modes * b.modes_[:top] * ds.weights, axis=1))
     np.testing.assert_allclose(b.modes_[:top], signs[:, None] * moved_modes, atol=1e-8)
+
+
+def test_explicit_weights_override_the_dataset_ones(grain_set):
+    w = random_weights(9, len(grain_set.directions))
+    a = ShapeModel().fit(grain_set, w)
+    b = ShapeModel().fit(grain_set.radii, w)
+    np.testing.assert_array_equal(a.weights_, w)
+    np.testing.assert_allclose(a.eigenvalues_, b.eigenvalues_, rtol=1e-12)
+    assert not np.allclose(a.eigenvalues_, ShapeModel().fit(grain_set).eigenvalues_, rtol=1e-3)

@@ -203,3 +203,14 @@ def test_study_refuses_rebuilt_grains_with_negative_radii(directions):
     with pytest.raises(ParameterError, match="keeps 1 modes, which rebuild 5 grains with non-positive"):
         reconstruction_study(data, model, thresholds=(eps,))
     assert reconstruction_study(data, model, thresholds=(eps / 2,)).n_modes[0] == 2
+
+
+def test_study_progress_wraps_the_thresholds(grain_set):
+    seen = []
+
+    def progress(items):
+        seen.append(len(items))
+        return items
+
+    reconstruction_study(grain_set, thresholds=(0.01, 0.1), progress=progress)
+    assert seen == [2]
