@@ -235,7 +235,7 @@ def test_bad_parameters(synthetic_model, synthetic_radii, directions, make_datas
         with pytest.raises(ParameterError, match=f"`n` must be a positive integer, got {bad!r}"):
             gen.sample(bad, 0)
     with pytest.raises(ParameterError, match="`chunk` must be a positive integer, got 0"):
-        next(gen.sample_iter(10, 0, chunk=0))
+        gen.sample_iter(10, 0, chunk=0)  # checked at the call, not at the first chunk
     with pytest.raises(ParameterError, match="`max_rounds` must be a positive integer, got 0"):
         gen.sample(10, 0, max_rounds=0)
 

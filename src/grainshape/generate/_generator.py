@@ -355,7 +355,11 @@ class GrainGenerator:
         if max_rounds is not None:
             max_rounds = _check_positive_int(max_rounds, "max_rounds")
         rng = np.random.default_rng(rng)
-        seed, state = self._seed_info(rng)
+        # Arguments are checked now; the grains are drawn as the iterator is consumed.
+        return self._chunks(n, rng, chunk, max_rounds, *self._seed_info(rng))
+
+    def _chunks(self, n: int, rng: np.random.Generator, chunk: int, max_rounds: int | None,
+                seed: int | None, state: dict) -> Iterator[GeneratedGrains]:
         first = 0
         for radii, coeffs, drawn in self._stream(n, rng, chunk, max_rounds):
             yield GeneratedGrains(radii=radii, coefficients=coeffs,
