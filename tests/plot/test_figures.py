@@ -146,7 +146,8 @@ def test_reconstruction_distributions_figure(rng, kind):
     assert axes[0].get_xlabel() == "Surface area $S$ [cm²]"
     assert axes[1].get_xlabel() == "Volume $V$ [cm³]"
     assert axes[2].get_xlabel() == "Mean radius $R_{m}$ [cm]"
-    legend = [t.get_text() for t in axes[0].get_legend().get_texts()]
+    (legend,) = fig.legends
+    legend = [t.get_text() for t in legend.get_texts()]
     assert legend == ["real (60)", "ε = 0.1 %", "ε = 1 %", "ε = 15 %"]   # sorted thresholds
     if kind == "ecdf":
         lines = axes[1].get_lines()
@@ -180,8 +181,8 @@ def test_generated_distributions_figure_shares_bins_and_writes_ks(rng):
     assert len(axes) == 3
     texts = [t.get_text() for ax in axes for t in ax.texts]
     assert texts == ["KS: 0.950", "KS: 0.500"]
-    legend = [t.get_text() for t in axes[0].get_legend().get_texts()]
-    assert legend == ["real (40)", "generated (10,000)"]
+    (legend,) = fig.legends
+    assert [t.get_text() for t in legend.get_texts()] == ["real (40)", "generated (10,000)"]
     # the real histogram (filled bars) and the generated one (one step polygon) share edges
     bars = [p for p in axes[1].patches if isinstance(p, Rectangle)]
     lefts = np.array([b.get_x() for b in bars] + [bars[-1].get_x() + bars[-1].get_width()])

@@ -37,6 +37,13 @@ def _draw(ax, values: np.ndarray, *, kind: str, bins, color, label: str, lw: flo
     return patches
 
 
+def _figure_legend(fig, ax):
+    """One legend for all panels, below them (it never hides data)."""
+    handles, labels = ax.get_legend_handles_labels()
+    return fig.legend(handles, labels, loc="outside lower center", ncols=min(len(labels), 6),
+                      fontsize=st.font("legend"), frameon=False)
+
+
 def _check_kind(kind):
     if kind not in _KINDS:
         raise ParameterError(f"`kind` must be one of {', '.join(_KINDS)}, got {kind!r}")
@@ -129,7 +136,7 @@ def reconstruction_distributions_figure(real, reconstructed, *,
                       title=st.DESCRIPTORS.get(name, (name,))[0])
         if kind == "ecdf":
             ax.set_ylim(0.0, 1.02)
-    st.legend(axes[0], loc="best")
+    _figure_legend(fig, axes[0])
     fig.suptitle("Real grains and POD reconstructions at several error thresholds",
                  fontsize=st.font("title") + 1)
     return fig, tuple(axes)
@@ -207,6 +214,6 @@ def generated_distributions_figure(real, generated, *,
             ax.text(0.97, 0.95, f"KS: {float(ks[name]):.3f}", transform=ax.transAxes,
                     ha="right", va="top", fontsize=st.font("legend"),
                     bbox={"boxstyle": "round,pad=0.3", "fc": "white", "ec": "#cccccc"})
-    st.legend(axes[0], loc="upper left")
+    _figure_legend(fig, axes[0])
     fig.suptitle("Real and generated grains", fontsize=st.font("title") + 1)
     return fig, tuple(axes)
