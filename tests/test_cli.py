@@ -65,6 +65,7 @@ def test_analyze_writes_the_documented_files(study):
     assert list(rows[0].keys())[: len(PROPERTY_HEADER)] == PROPERTY_HEADER
     assert {r["name"] for r in rows} == {f"stone_{i:03d}" for i in range(8)}
     for name in ("radial_dataset.npz", "model.npz", "energy.csv", "reconstruction.csv",
+                 "reconstruction_original.csv", "example_grain.npz",
                  "failures.csv", "grainshape-config.toml"):
         assert (study / name).is_file(), name
     energy = _csv(study / "energy.csv")

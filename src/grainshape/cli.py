@@ -376,7 +376,7 @@ def _print_failures(console: Console, failures) -> None:
         return
     console.error(f"{len(failures)} input(s) could not be read:")
     for failure in failures:
-        print(f"  {failure.path}: {failure.message}", file=sys.stderr)
+        print(f"  {failure.message}", file=sys.stderr)
 
 
 def _load_inputs(args, console: Console):
@@ -415,12 +415,14 @@ def _print_model_summary(console: Console, analysis) -> None:
     console.info(f"\nPOD shape model: {model.n_modes} modes on {model.n_directions} directions; "
                  f"mode 1 alone {100 * float(model.energy(1)):.1f} % of the energy, "
                  f"90 % at k = {k90}, 99 % at k = {k99}")
-    rows = study.summary_rows()
-    if rows:
-        headers = list(rows[0].keys())
-        console.table(headers, [[r[h] for h in headers] for r in rows],
-                      title="\nReconstruction at error thresholds: modes and KS p-values "
-                            "(real vs reconstructed, radial meshes)")
+    from .workflow import reconstruction_summary
+
+    for reference, label in (("radial", "radial meshes of all modes"),
+                             ("original", "original meshes, exact")):
+        headers, rows = reconstruction_summary(study, reference=reference)
+        console.table(headers, rows,
+                      title=f"\nReconstruction at POD error thresholds: KS p-values, real "
+                            f"({label}) vs reconstructed grains, and relative errors")
     if analysis.harmonics is not None and console.verbose:
         rows = analysis.harmonics.rows()
         headers = list(rows[0].keys())

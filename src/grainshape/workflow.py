@@ -233,6 +233,9 @@ def write_analysis(analysis: Analysis, folder: str | os.PathLike) -> dict[str, P
     out["energy.csv"] = folder / "energy.csv"
     analysis.study.write_reconstruction_csv(folder / "reconstruction.csv")
     out["reconstruction.csv"] = folder / "reconstruction.csv"
+    analysis.study.write_reconstruction_csv(folder / "reconstruction_original.csv",
+                                            reference="original")
+    out["reconstruction_original.csv"] = folder / "reconstruction_original.csv"
     _write_json(analysis.study.to_dict(), folder / "reconstruction.json")
     out["reconstruction.json"] = folder / "reconstruction.json"
     if analysis.heldout is not None:
@@ -267,6 +270,25 @@ def _write_json(data, path: Path) -> Path:
     with atomic_write(path) as handle:
         handle.write(text + "\n")
     return path
+
+
+RECONSTRUCTION_DESCRIPTORS = ("area", "volume", "mean_radius", "sphericity", "elongation",
+                              "flatness", "convexity")
+
+
+def reconstruction_summary(study, *, reference: str = "radial") -> tuple[tuple, list[tuple]]:
+    """Printable ``(headers, rows)``: per error threshold, k, energy, KS p-values of the main
+    descriptors and the median relative volume and area errors (%)."""
+    shown = [d for d in RECONSTRUCTION_DESCRIPTORS if d in study.descriptors]
+    headers = ("error", "k", "energy", *(f"p {d}" for d in shown), "dV med %", "dV max %",
+               "dA med %", "dA max %")
+    rows = []
+    for r in study.summary_rows(reference=reference):
+        rows.append((f"{100 * r['threshold']:g} %", r["k"], r["energy"],
+                     *(r[f"ks_{d}_pvalue"] for d in shown),
+                     100 * r["volume_relative_error_median"], 100 * r["volume_relative_error_max"],
+                     100 * r["area_relative_error_median"], 100 * r["area_relative_error_max"]))
+    return headers, rows
 
 
 def load_analysis(folder: str | os.PathLike):
