@@ -81,7 +81,13 @@ def dense_mesh_radius(directions: np.ndarray) -> np.ndarray:
 
 def _real_harmonics(directions: np.ndarray, lmax: int) -> tuple[np.ndarray, np.ndarray]:
     """(M, (lmax+1)^2 - 1) real spherical harmonics of degree 1..lmax, and each column's degree."""
-    from scipy.special import sph_harm_y
+    try:
+        from scipy.special import sph_harm_y
+    except ImportError:  # scipy < 1.15
+        from scipy.special import sph_harm
+
+        def sph_harm_y(n, m, theta, phi):
+            return sph_harm(m, n, phi, theta)
 
     x, y, z = directions.T
     theta = np.arccos(np.clip(z, -1, 1))

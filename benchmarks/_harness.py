@@ -67,17 +67,23 @@ def peak_memory(fn: Callable[[], object]) -> tuple[int, object]:
     return peak - base, result
 
 
+def can_set_threads() -> bool:
+    """True when threadpoolctl is installed (BLAS threads can be changed in this process)."""
+    try:
+        import threadpoolctl  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
 @contextlib.contextmanager
 def blas_threads(n: int | None):
     """Limit BLAS/OpenMP threads to ``n`` inside the block (threadpoolctl); None = leave as is."""
     if n is None:
         yield
         return
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError as exc:  # pragma: no cover - reported in the header
-        raise RuntimeError("threadpoolctl is needed to set BLAS threads: pip install "
-                           "threadpoolctl") from exc
+    from threadpoolctl import threadpool_limits
+
     with threadpool_limits(limits=n):
         yield
 

@@ -39,6 +39,7 @@ import _kernels  # noqa: E402
 from _harness import (  # noqa: E402
     Row,
     blas_threads,
+    can_set_threads,
     environment,
     fmt_bytes,
     fmt_time,
@@ -60,7 +61,7 @@ class Config:
         self.repeats = 2 if quick else 5
         self.subdivisions = 6 if quick else 8          # dense mesh: 81 920 or 1 310 720 faces
         self.mt_rays = 2 if quick else 6                # brute-force baseline rays
-        self.fit_shape = (200, 500) if quick else (1000, 2000)
+        self.fit_shape = (120, 300) if quick else (1000, 2000)
         self.n_generate = 1000 if quick else 10_000
         self.n_write = 200 if quick else 10_000
         self.stream = (10_000, 100_000) if quick else (100_000, 1_000_000)
@@ -230,14 +231,17 @@ def row3(cfg: Config) -> list[Row]:
         return model, GrainGenerator(model).fit()
 
     rows = []
-    for threads in (1, 2):
+    settings = (1, 2) if can_set_threads() else (None,)
+    for threads in settings:
         with blas_threads(threads):
             t = timeit(fit, repeats=cfg.repeats)
             tb = timeit(lambda: base.naive_pod_copula(radii), repeats=max(1, cfg.repeats // 2))
             peak, _ = peak_memory(fit)
         model = t.result[0]
-        rows.append(Row(f"3{'ab'[threads - 1]}", f"ShapeModel + GaussianCopula fit, {g:,} x "
-                        f"{m:,}, {threads} BLAS thread{'s' * (threads > 1)}",
+        label = ("default BLAS threads (threadpoolctl not installed)" if threads is None
+                 else f"{threads} BLAS thread{'s' * (threads > 1)}")
+        rows.append(Row("3" if threads is None else f"3{'ab'[threads - 1]}",
+                        f"ShapeModel + GaussianCopula fit, {g:,} x {m:,}, {label}",
                         time=t.median, runs=t.runs, cpu=t.cpu, baseline=tb.median, peak=peak,
                         target="-"))
     e = model.energy_curve()
@@ -248,7 +252,7 @@ def row3(cfg: Config) -> list[Row]:
         "(full_matrices=True) of the unweighted centred matrix + per-column rank/normal-score "
         "copula; BLAS threads set with threadpoolctl")
     def fit_one_thread():
-        with blas_threads(1):
+        with blas_threads(1 if can_set_threads() else None):
             return fit()
 
     _profile(cfg, "3a", fit_one_thread)

@@ -79,6 +79,17 @@ def meshes() -> list[TriangleMesh]:
 
 
 @pytest.fixture(scope="module")
+def pool():
+    """One 2-process spawn pool shared by the process-pool tests (start-up paid once)."""
+    import concurrent.futures
+    import multiprocessing
+
+    with concurrent.futures.ProcessPoolExecutor(
+            2, mp_context=multiprocessing.get_context("spawn")) as executor:
+        yield executor
+
+
+@pytest.fixture(scope="module")
 def dask_client():
     """One 2-worker LocalCluster (processes) for the module's Dask tests."""
     distributed = pytest.importorskip("dask.distributed")
@@ -110,7 +121,7 @@ def test_serial_is_a_plain_loop(meshes):
     assert all(v > 0 for v in volumes)
 
 
-def test_progress_wrapper_sees_every_item_with_a_length(meshes):
+def test_progress_wrapper_sees_every_item_with_a_length(pool):
     seen = []
 
     def progress(iterable):
@@ -122,7 +133,7 @@ def test_progress_wrapper_sees_every_item_with_a_length(meshes):
     map_grains(_square, range(5), progress=progress)
     assert seen == [5] + ["tick"] * 5
     seen.clear()
-    assert map_grains(_square, range(5), jobs=2, progress=progress) == [0, 1, 4, 9, 16]
+    assert map_grains(_square, range(5), scheduler=pool, progress=progress) == [0, 1, 4, 9, 16]
     assert seen == [5] + ["tick"] * 5
 
 
@@ -140,14 +151,16 @@ def test_serial_on_error_return_and_raise(meshes):
 # Process pool
 
 
-def test_process_pool_matches_serial(meshes):
+def test_process_pool_matches_serial(meshes, pool):
     serial = map_grains(_measure, meshes)
-    for chunksize in (None, 1):
-        _assert_same(map_grains(_measure, meshes, jobs=2, chunksize=chunksize), serial)
+    # jobs=2 starts (and shuts down) its own spawned pool
+    _assert_same(map_grains(_measure, meshes, jobs=2), serial)
+    for chunksize in (None, 1, 4):
+        _assert_same(map_grains(_measure, meshes, scheduler=pool, chunksize=chunksize), serial)
 
 
-def test_process_pool_failure_is_returned_in_place_with_its_path(meshes):
-    got = map_grains(_fail_on_third, meshes, jobs=2, chunksize=2, on_error="return")
+def test_process_pool_failure_is_returned_in_place_with_its_path(meshes, pool):
+    got = map_grains(_fail_on_third, meshes, scheduler=pool, chunksize=2, on_error="return")
     err = got[2]
     # GrainReadError(path, problem) does not survive plain pickling; it must come back intact
     assert type(err) is GrainReadError
@@ -158,9 +171,9 @@ def test_process_pool_failure_is_returned_in_place_with_its_path(meshes):
                  [_measure(m) for i, m in enumerate(meshes) if i != 2])
 
 
-def test_process_pool_raises_first_failure(meshes):
+def test_process_pool_raises_first_failure(meshes, pool):
     with pytest.raises(GrainReadError, match=r"grain_2\.obj: truncated"):
-        map_grains(_fail_on_third, meshes, jobs=2, chunksize=1)
+        map_grains(_fail_on_third, meshes, scheduler=pool, chunksize=1)
 
 
 def test_unpicklable_func_is_refused_clearly():
@@ -250,14 +263,15 @@ def test_plan_chunks_cover_the_range_with_spawned_seeds(n, size, seed):
                    for c, s in zip(chunks, children, strict=True))
 
 
-def test_chunk_results_do_not_depend_on_workers(dask_client):
+def test_chunk_results_do_not_depend_on_workers(pool, dask_client):
     n, seed = 2345, 2024
     serial = np.concatenate(map_chunks(_gaussian_chunk, n, seed=seed, chunk_size=500))
     assert serial.shape == (n, 3)
-    pool = np.concatenate(map_chunks(_gaussian_chunk, n, seed=seed, chunk_size=500, jobs=2))
+    pooled = np.concatenate(map_chunks(_gaussian_chunk, n, seed=seed, chunk_size=500,
+                                       scheduler=pool))
     dask = np.concatenate(map_chunks(_gaussian_chunk, n, seed=seed, chunk_size=500,
                                      scheduler=dask_client))
-    np.testing.assert_array_equal(pool, serial)
+    np.testing.assert_array_equal(pooled, serial)
     np.testing.assert_array_equal(dask, serial)
     # a different seed or chunking gives different numbers (the seeds really are used)
     other = np.concatenate(map_chunks(_gaussian_chunk, n, seed=seed + 1, chunk_size=500))
@@ -289,3 +303,80 @@ def test_chunk_seed_from_generator_is_deterministic_given_its_state():
 def test_plan_chunks_bad_parameters(call, match):
     with pytest.raises(ParameterError, match=match):
         call()
+
+
+# --------------------------------------------------------------------------------------------
+# Generation on seeded chunks
+
+
+def _volumes_only(grains):
+    return grains.radii.mean(axis=1)
+
+
+@pytest.fixture(scope="module")
+def generator():
+    from grainshape.generate import GrainGenerator
+    from grainshape.pod import ShapeModel
+
+    g = np.random.default_rng(3)
+    radii = 1.0 + 0.2 * g.random((25, 1)) + 0.05 * g.standard_normal((25, 40))
+    return GrainGenerator(ShapeModel().fit(radii)).fit()
+
+
+def test_sample_chunks_identical_for_any_jobs(generator, pool):
+    from grainshape.parallel import sample_chunks
+
+    serial = sample_chunks(generator, 250, seed=9, chunk_size=100)
+    assert [len(c) for c in serial] == [100, 100, 50]
+    pooled = sample_chunks(generator, 250, seed=9, chunk_size=100, scheduler=pool)
+    for a, b in zip(serial, pooled, strict=True):
+        np.testing.assert_array_equal(a.radii, b.radii)
+        np.testing.assert_array_equal(a.coefficients, b.coefficients)
+    # chunk i is generator.sample(size, rng of the i-th spawned seed), nothing hidden
+    child = np.random.SeedSequence(9).spawn(3)[1]
+    np.testing.assert_array_equal(serial[1].radii,
+                                  generator.sample(100, np.random.default_rng(child)).radii)
+    reduced = sample_chunks(generator, 250, seed=9, chunk_size=100, reduce=_volumes_only)
+    np.testing.assert_array_equal(np.concatenate(reduced),
+                                  np.concatenate([c.radii.mean(axis=1) for c in serial]))
+
+
+def test_sample_chunks_bad_parameters(generator):
+    from grainshape.parallel import sample_chunks
+
+    with pytest.raises(ParameterError, match=r"`generator` must have a sample\(n, rng\) method, got int"):
+        sample_chunks(3, 10, seed=0)
+    with pytest.raises(ParameterError, match=r"`reduce` must be callable or None, got str"):
+        sample_chunks(generator, 10, seed=0, reduce="mean")
+
+
+# --------------------------------------------------------------------------------------------
+# Benchmark harness smoke test (the speed itself is measured by `make bench`, never here)
+
+
+def test_benchmark_quick_row_runs_and_prints_one_table():
+    import subprocess
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    script = root / "benchmarks" / "run.py"
+    if not script.exists():
+        pytest.skip("benchmarks/ is not part of this checkout")
+    proc = subprocess.run([sys.executable, str(script), "--quick", "--rows", "3"], cwd=root,
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    lines = proc.stdout.splitlines()
+    header = next(i for i, ln in enumerate(lines) if ln.startswith("row "))
+    assert "baseline" in lines[header] and "peak mem" in lines[header]
+    try:
+        import threadpoolctl  # noqa: F401
+    except ImportError:  # one row with the default threads
+        assert lines[header + 2].startswith("3 ") and "default BLAS threads" in lines[header + 2]
+    else:
+        assert lines[header + 2].startswith("3a ") and lines[header + 3].startswith("3b ")
+        assert "1 BLAS thread" in lines[header + 2] and "2 BLAS threads" in lines[header + 3]
+    assert "error" not in proc.stdout and "n/a" not in proc.stdout
+    assert any(ln.startswith("threadpool:") or ln.startswith("BLAS:") for ln in lines[:header])
+    bad = subprocess.run([sys.executable, str(script), "--rows", "9"], cwd=root,
+                         capture_output=True, text=True, timeout=120)
+    assert bad.returncode == 2 and "unknown row(s) ['9']" in bad.stderr

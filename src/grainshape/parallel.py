@@ -173,9 +173,11 @@ def _check_chunksize(chunksize) -> int | None:
 
 
 def _parse_scheduler(scheduler) -> tuple[str, Any]:
-    """Return ("processes"|"dask-local"|"dask-address"|"dask-client", detail)."""
+    """Return ("processes"|"executor"|"dask-local"|"dask-address"|"dask-client", detail)."""
     if scheduler is None or scheduler == "processes":
         return "processes", None
+    if isinstance(scheduler, concurrent.futures.Executor):
+        return "executor", scheduler
     if isinstance(scheduler, str):
         if scheduler == "dask":
             return "dask-local", None
@@ -195,8 +197,9 @@ def _parse_scheduler(scheduler) -> tuple[str, Any]:
                                                                          None)):
         return "dask-client", scheduler
     raise ParameterError(
-        "`scheduler` must be None, 'processes', 'dask', 'dask:tcp://HOST:PORT' or a "
-        f"dask.distributed.Client, got {type(scheduler).__name__} {scheduler!r}"
+        "`scheduler` must be None, 'processes', 'dask', 'dask:tcp://HOST:PORT', a "
+        "concurrent.futures.Executor or a dask.distributed.Client, got "
+        f"{type(scheduler).__name__} {scheduler!r}"
     )
 
 
@@ -243,7 +246,8 @@ def map_grains(func: Callable[[Any], Any], items: Iterable, *, jobs: int = 1,
         spawned processes. ``"dask"``: a temporary ``LocalCluster(n_workers=jobs,
         threads_per_worker=1, processes=True)`` whose HTTP server takes a free port on
         127.0.0.1 (never the fixed 8787). ``"dask:tcp://HOST:PORT"``:
-        an existing Dask scheduler. A ``dask.distributed.Client`` is used as is (not closed).
+        an existing Dask scheduler. A :class:`concurrent.futures.Executor` (e.g. a process pool
+        kept for several calls) or a ``dask.distributed.Client`` is used as is (not shut down).
     progress : callable, optional
         Wrapper of an iterable (e.g. ``tqdm.tqdm``); it receives an iterable with ``len`` that
         yields once per finished item, in input order.
@@ -285,11 +289,20 @@ def map_grains(func: Callable[[Any], Any], items: Iterable, *, jobs: int = 1,
     if kind == "processes" and (jobs == 1 or n <= 1):
         return _map_serial(func, items, catch, progress)
 
-    n_workers = jobs if kind == "dask-local" or kind == "processes" else None
+    n_workers = getattr(detail, "_max_workers", None) if kind == "executor" else jobs
     if chunksize is None:
         per = 4 * (n_workers or jobs)
         chunksize = max(1, math.ceil(n / per)) if n else 1
     bounds = _chunk_bounds(n, chunksize)
+
+    if kind == "executor":
+        futures = [detail.submit(_run_chunk, func, items[a:b], catch) for a, b in bounds]
+        try:
+            return _collect((f.result() for f in futures), bounds, n, catch, progress)
+        except BaseException:
+            for f in futures:
+                f.cancel()
+            raise
 
     if kind == "processes":
         try:
