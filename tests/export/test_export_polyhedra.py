@@ -104,6 +104,23 @@ def test_reduction_respects_the_bound_and_reports_true_volumes(stones5, signed_v
     assert report.method == (method,) * 3
 
 
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**31), n_points=st.integers(8, 150), bound=st.integers(4, 30))
+def test_hull_reduction_bound_holds_on_random_clouds(seed, n_points, bound, signed_volume):
+    pts = np.random.default_rng(seed).standard_t(3, size=(n_points, 3))
+    cloud = TriangleMesh(pts, np.zeros((0, 3), dtype=np.int64), name="cloud")
+    hull = convex_hull(cloud)
+    red = reduce_vertices(hull, bound)
+    assert 4 <= len(red.vertices) <= min(bound, len(hull.vertices))
+    assert {tuple(v) for v in red.vertices} <= {tuple(v) for v in hull.vertices}
+    tm = red.to_trimesh()
+    assert tm.is_watertight and tm.is_convex
+    v_red, v_hull = signed_volume(red.vertices, red.faces), signed_volume(hull.vertices, hull.faces)
+    assert 0 < v_red <= v_hull * (1 + 1e-12)
+    if len(hull.vertices) <= bound:
+        assert v_red == pytest.approx(v_hull, rel=1e-12)
+
+
 def test_greedy_hull_reduction_of_a_sphere_approaches_the_icosahedron(small_sphere, signed_volume):
     red = reduce_vertices(small_sphere, 12)
     volume = signed_volume(red.vertices, red.faces)

@@ -222,6 +222,8 @@ def write_meshes(meshes: Sequence[TriangleMesh], folder: str | os.PathLike, fmt:
         G paths, in the order of ``meshes``.
     """
     meshes = as_mesh_list(meshes)
+    if fmt is None:
+        raise ParameterError(f"`fmt` must be one of {MESH_FORMATS}, got None")
     fmt = _resolve_format(Path("x"), fmt)
     folder = ensure_output_dir(folder)
     paths = [folder / f"{stem}.{fmt}" for stem in file_stems(meshes)]

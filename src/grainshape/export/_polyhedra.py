@@ -370,7 +370,7 @@ def _point_triangle_distance(p: np.ndarray, tri: np.ndarray) -> np.ndarray:
 def _points_to_surface(points: np.ndarray, triangles: np.ndarray) -> np.ndarray:
     """(P,) distance of each point to the nearest triangle, in chunks of bounded memory."""
     out = np.empty(len(points))
-    step = max(1, (1 << 21) // max(1, len(triangles)))
+    step = max(1, (1 << 19) // max(1, len(triangles)))  # (P, F) temporaries of ~4 MB each
     for i in range(0, len(points), step):
         out[i:i + step] = _point_triangle_distance(points[i:i + step], triangles).min(axis=1)
     return out
