@@ -103,3 +103,12 @@ def test_bad_parameters(synthetic_dataset, synthetic_model):
         half = SimpleNamespace(radii=synthetic_dataset.radii[:20],
                                directions=synthetic_dataset.directions)
         validation_study(half, synthetic_model, sizes=(10,))
+
+
+def test_sets_do_not_depend_on_the_other_sizes(report, synthetic_dataset, synthetic_model):
+    alone = validation_study(synthetic_dataset, synthetic_model, sizes=(SIZES[1],),
+                             variants=VARIANTS[:1], variant_sizes=(100,), heldout_size=200, rng=5)
+    assert alone.seeds[SIZES[1]] == report.seeds[SIZES[1]]
+    assert alone.radial[SIZES[1]] == report.radial[SIZES[1]]
+    assert alone.heldout.test_names == report.heldout.test_names
+    assert alone.heldout.vs_test == report.heldout.vs_test

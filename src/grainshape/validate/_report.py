@@ -14,7 +14,9 @@
 4. a comparison of copula / marginal variants by the mean KS statistic over descriptors and sizes
    (against the real radial descriptors), with the ``best`` variant named.
 
-Every set has its own seed, drawn from ``rng`` and recorded, so any set can be regenerated alone.
+Every set has its own seed, derived from ``rng`` and from what the set is (its size, the variant),
+and recorded, so any set can be regenerated alone and does not change when other sizes or
+variants are asked for.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import zlib
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -335,10 +338,13 @@ def validation_study(dataset, model=None, *, sizes: Sequence[int] = DEFAULT_SIZE
     # Exact properties the dataset really has (a descriptor left NaN, unknown, is skipped).
     exact_desc = tuple(d for d in descriptors if d in props
                        and np.count_nonzero(np.isfinite(np.asarray(props[d], dtype=float))) >= 2)
-    gen_rng = np.random.default_rng(rng)
+    # Every set's seed derives from one base seed and what the set is (its size, the variant's
+    # name), so a set does not change when other sizes or variants are added or removed.
+    base = int(np.random.default_rng(rng).integers(0, 2**63 - 1))
 
-    def seed() -> int:
-        return int(gen_rng.integers(0, 2**63 - 1))
+    def seed(*keys) -> int:
+        words = [base] + [zlib.crc32(k.encode()) if isinstance(k, str) else int(k) for k in keys]
+        return int(np.random.SeedSequence(words).generate_state(1, np.uint64)[0] >> np.uint64(1))
 
     def wrap(items):
         return progress(items) if progress is not None else items
@@ -349,7 +355,7 @@ def validation_study(dataset, model=None, *, sizes: Sequence[int] = DEFAULT_SIZE
     radial, exact, rates, seeds = {}, {}, {}, {}
     largest = None
     for size in wrap(sizes):
-        s = seed()
+        s = seed("size", size)
         g = default.sample(size, s)
         table = radial_properties(g.radii, ds).table()
         seeds[size], rates[size] = s, g.rejection_rate
@@ -370,14 +376,14 @@ def validation_study(dataset, model=None, *, sizes: Sequence[int] = DEFAULT_SIZE
             raise ParameterError(f"`heldout_fraction`={heldout_fraction} of {n_grains} grains leaves "
                                  f"{n_test} test and {n_grains - n_test} training grains; both need "
                                  "at least 3")
-        perm = gen_rng.permutation(n_grains)
+        perm = np.random.default_rng(seed("held-out split")).permutation(n_grains)
         test, train = np.sort(perm[:n_test]), np.sort(perm[n_test:])
         sub_model = ShapeModel(centered=getattr(model, "centered", True)).fit(_subset(dataset, train))
         k_sub = sub_model.coefficients_.shape[1]
         sub_gen = GrainGenerator(sub_model, copula=copula, marginal=marginal,
                                  n_modes=None if n_modes is None else min(n_modes, k_sub),
                                  radius_floor=radius_floor).fit()
-        s = seed()
+        s = seed("held-out", heldout_size)
         table = radial_properties(sub_gen.sample(heldout_size, s).radii, ds).table()
         pick = {k: np.asarray(v) for k, v in real_radial.items()}
         real_test = {k: v[test] for k, v in pick.items()}
@@ -409,7 +415,7 @@ def validation_study(dataset, model=None, *, sizes: Sequence[int] = DEFAULT_SIZE
     for cop, marg in wrap(variants):
         gen = GrainGenerator(model, copula=cop, marginal=marg, n_modes=n_modes,
                              radius_floor=radius_floor).fit()
-        g = gen.sample(top, seed())
+        g = gen.sample(top, seed("variant", variant_name(cop, marg), top))
         table = radial_properties(g.radii, ds).table()
         tables = {size: ks_table(real_radial, {k: v[:size] for k, v in table.items()},
                                  descriptors=descriptors,
