@@ -261,3 +261,26 @@ def test_meshes_need_directions(synthetic_radii):
     gen = GrainGenerator(bare).fit()
     with pytest.raises(ParameterError, match="the model has no direction set"):
         gen.meshes(gen.sample(2, 0))
+
+
+@pytest.mark.parametrize("copula", ["gaussian", "student-t", "independent"])
+def test_scaling_the_grains_scales_the_generated_grains(synthetic_radii, directions, make_dataset,
+                                                        copula):
+    # Ranks (hence the copula), the POD modes and the chosen order statistics do not change when
+    # every grain is scaled by c: the same seed gives the same grains, scaled by c.
+    c = 2.5
+    base = ShapeModel().fit(make_dataset(synthetic_radii, directions))
+    scaled = ShapeModel().fit(make_dataset(c * synthetic_radii, directions))
+    a = GrainGenerator(base, copula=copula, n_modes=20).fit().sample(300, 77)
+    b = GrainGenerator(scaled, copula=copula, n_modes=20).fit().sample(300, 77)
+    np.testing.assert_allclose(b.radii, c * a.radii, rtol=1e-9)
+    assert b.n_drawn == a.n_drawn
+
+
+def test_uncentred_model(synthetic_radii, directions, make_dataset):
+    model = ShapeModel(centered=False).fit(make_dataset(synthetic_radii, directions))
+    g = GrainGenerator(model).fit().sample(400, 1)
+    np.testing.assert_allclose(g.radii, model.reconstruct(g.coefficients), rtol=1e-12)
+    real = radial_properties(synthetic_radii, directions).table()
+    new = radial_properties(g.radii, directions).table()
+    assert stats.ks_2samp(real["volume"], new["volume"]).pvalue > 0.01
