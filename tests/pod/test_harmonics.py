@@ -99,6 +99,10 @@ def test_bad_harmonic_input(rng):
         fit_spherical_harmonics(np.ones((2, 49)), d, 2)
     with pytest.raises(ParameterError, match="`directions` is needed with a bare radii array"):
         harmonics_comparison(np.ones((6, 50)))
+    with pytest.raises(ParameterError, match="`degrees` up to 7 need 64 coefficients, more than the 50"):
+        harmonics_comparison(1 + rng.normal(size=(6, 50)), [1, 7], directions=d)
+    with pytest.raises(ParameterError, match="`degrees` must be an integer >= 0, got -2"):
+        harmonics_comparison(1 + rng.normal(size=(6, 50)), [-2], directions=d)
     with pytest.raises(ParameterError, match="`degrees` is empty"):
         harmonics_comparison(1 + rng.normal(size=(6, 50)), [], directions=d)
 

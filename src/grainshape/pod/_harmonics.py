@@ -168,21 +168,32 @@ def fit_spherical_harmonics(radii, directions, degree: int, *, weights=None,
     if weights is None:
         weights = getattr(directions, "weights", None)
     w = np.full(len(d), 4.0 * np.pi / len(d)) if weights is None else _check_weights(weights, len(d))
-    basis = real_spherical_harmonics(d, big_l)
-    sw = np.sqrt(w)
-    a = basis * sw[:, None]
-    u, s, vt = np.linalg.svd(a, full_matrices=False)
-    keep = s > rcond * s[0]
-    rhs = u[:, keep].T @ (r * sw).T  # (rank, G)
-    coefficients = (vt[keep].T @ (rhs / s[keep, None])).T  # (G, n_coef)
-    fitted = coefficients @ basis.T
-    num = ((r - fitted) ** 2) @ w
-    den = (r**2) @ w
-    with np.errstate(divide="ignore", invalid="ignore"):
-        rel = np.where(den > 0, num / den, 0.0)
-    pooled = float(num.sum() / den.sum()) if den.sum() > 0 else 0.0
-    return SphericalHarmonicsFit(big_l, coefficients, fitted, rel, pooled, int(keep.sum()),
-                                 float(s[0] / s[-1]) if s[-1] > 0 else float("inf"))
+    return _SHSolver(d, w, big_l, rcond).fit(r)
+
+
+class _SHSolver:
+    """Weighted least squares on the harmonics up to one degree: one SVD, many right-hand sides."""
+
+    def __init__(self, d: np.ndarray, w: np.ndarray, degree: int, rcond: float):
+        self.degree, self.w = degree, w
+        self.basis = real_spherical_harmonics(d, degree)
+        self.sw = np.sqrt(w)
+        u, s, vt = np.linalg.svd(self.basis * self.sw[:, None], full_matrices=False)
+        keep = s > rcond * s[0]
+        self.u, self.s, self.vt = u[:, keep], s[keep], vt[keep]
+        self.condition = float(s[0] / s[-1]) if s[-1] > 0 else float("inf")
+
+    def fit(self, r: np.ndarray) -> SphericalHarmonicsFit:
+        rhs = self.u.T @ (r * self.sw).T  # (rank, G)
+        coefficients = (self.vt.T @ (rhs / self.s[:, None])).T  # (G, n_coef)
+        fitted = coefficients @ self.basis.T
+        num = ((r - fitted) ** 2) @ self.w
+        den = (r**2) @ self.w
+        with np.errstate(divide="ignore", invalid="ignore"):
+            rel = np.where(den > 0, num / den, 0.0)
+        pooled = float(num.sum() / den.sum()) if den.sum() > 0 else 0.0
+        return SphericalHarmonicsFit(self.degree, coefficients, fitted, rel, pooled, len(self.s),
+                                     self.condition)
 
 
 _COLUMNS = ("degree", "n_coefficients", "sh_error", "pod_error", "pod_uncentred_error",
@@ -343,9 +354,15 @@ def harmonics_comparison(dataset, degrees=range(0, 16), *, directions=None, frac
     rank = np.empty(len(degs), dtype=np.int64)
     num_raw = (radii**2) @ w
     num_x = (x**2) @ w
-    for i, big_l in enumerate(degs):  # one batched least-squares solve per degree
-        fit_raw = fit_spherical_harmonics(radii, ds, int(big_l), weights=w, rcond=rcond)
-        fit_x = fit_spherical_harmonics(x, ds, int(big_l), weights=w, rcond=rcond)
+    d = _unit_directions(ds)
+    if (degs.max() + 1) ** 2 > m:
+        raise ParameterError(f"`degrees` up to {degs.max()} need {(degs.max() + 1) ** 2} "
+                             f"coefficients, more than the {m} directions can determine")
+    if isinstance(rcond, bool) or not isinstance(rcond, numbers.Real) or not 0.0 < rcond < 1.0:
+        raise ParameterError(f"`rcond` must be a number in (0, 1), got {rcond!r}")
+    for i, big_l in enumerate(degs):  # one SVD per degree, all grains (raw and centred) at once
+        solver = _SHSolver(d, w, int(big_l), rcond)
+        fit_raw, fit_x = solver.fit(radii), solver.fit(x)
         res_raw = ((radii - fit_raw.fitted) ** 2) @ w
         cols["sh"][i] = res_raw.sum() / num_raw.sum()
         cols["sh_test"][i] = res_raw[test].sum() / num_raw[test].sum()
