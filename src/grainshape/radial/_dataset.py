@@ -19,7 +19,38 @@ those of the ORIGINAL meshes (:func:`grainshape.geometry.descriptors`), except t
 which is defined on B2 (docs/architecture.md, "Definitions"): the solid-angle weighted mean of the
 B2 radii.
 
-Measurements on the 132 embedded stones: ``python benchmarks/radial_fidelity.py``.
+Measurements on the 132 embedded stones (``python benchmarks/radial_fidelity.py``; embree
+engine, 2-core machine under load; median / max over stones of the absolute relative
+difference):
+
+(a) two-stage vs direct path, same B2:
+
+    ======  =======  ===============  ===============  ===============  ===========  ========
+    M       B1 size  radii (RMS)      radial volume    radial area      t two-stage  t direct
+    ======  =======  ===============  ===============  ===============  ===========  ========
+    500     1986     0.95 / 4.9 %     0.34 / 1.1 %     1.4 / 3.6 %      3.6 s        2.1 s
+    2000    8066     0.38 / 3.5 %     0.12 / 0.55 %    0.63 / 1.8 %     4.4 s        2.8 s
+    10000   40046    0.14 / 2.8 %     0.03 / 0.39 %    0.29 / 1.3 %     28 s         7.2 s
+    ======  =======  ===============  ===============  ===============  ===========  ========
+
+    The interpolated radii are slightly smoothed: the two-stage radial meshes are systematically
+    smaller (signed median -0.34 % volume, -1.4 % area at M = 500). The maxima come from stones
+    with sharp edges or thin non-star features that the equatorial B1 spacing misses.
+
+(b) radial mesh (direct path) vs the original mesh, all 132 stones [the 58 stones with no ray
+    crossing twice on 10000 directions]:
+
+    ======  ============================  ============================
+    M       volume                        area
+    ======  ============================  ============================
+    500     3.4 / 8.7 %  [3.2 / 6.3 %]    4.3 / 10.8 %  [4.0 / 6.0 %]
+    2000    0.91 / 2.1 %  [0.84 / 1.7 %]  1.8 / 4.3 %  [1.7 / 2.3 %]
+    10000   0.19 / 2.4 %  [0.18 / 0.39 %] 0.72 / 2.3 %  [0.70 / 0.89 %]
+    ======  ============================  ============================
+
+    Every error is negative: the radial mesh is inscribed in the grain (vertices on the surface,
+    flat faces between them) and drops the hidden folds of non-star stones; on average 0.07 % of
+    the directions of a stone cross its surface more than once.
 """
 
 from __future__ import annotations
