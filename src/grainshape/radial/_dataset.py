@@ -48,9 +48,10 @@ difference):
     10000   0.19 / 2.4 %  [0.18 / 0.39 %] 0.72 / 2.3 %  [0.70 / 0.89 %]
     ======  ============================  ============================
 
-    Every error is negative: the radial mesh is inscribed in the grain (vertices on the surface,
-    flat faces between them) and drops the hidden folds of non-star stones; on average 0.07 % of
-    the directions of a stone cross its surface more than once.
+    The errors are negative (the radial mesh has its vertices on the surface and flat faces
+    between them, a polyhedron inscribed in the convex parts) except the volume of 2 non-star
+    stones at M = 10000 (up to +2.4 %): the outermost crossing fills the cavity under an
+    overhang. On average 0.07 % of the directions of a stone cross its surface more than once.
 """
 
 from __future__ import annotations
