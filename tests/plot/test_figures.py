@@ -279,6 +279,8 @@ def test_progressive_reconstruction_figure(small_meshes):
     assert np.allclose(spans[0], 2 * 2.0 * 1.02)                # largest half-extent is 2
     with pytest.raises(ParameterError, match=r"`energies` must give one value per reconstruction"):
         gp.progressive_reconstruction_figure(recs, small_meshes[3], energies=[0.5])
+    with pytest.raises(ParameterError, match="`n_modes` must be a positive integer, got 0"):
+        gp.progressive_reconstruction_figure(recs, small_meshes[3], n_modes=[0, 1, 2])
     with pytest.raises(ParameterError, match=r"`reconstructions\[1\]` faces index vertices"):
         gp.progressive_reconstruction_figure([recs[0], (recs[1][0], recs[1][1] + 1000)],
                                              small_meshes[3])

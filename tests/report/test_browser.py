@@ -145,3 +145,18 @@ def test_screenshot_shows_the_viewer(tmp_path):
         assert grain.sum() > 10_000, f"{name}: only {grain.sum()} grain-coloured pixels"
         shots[name] = shot
     assert all(p.stat().st_size > 10_000 for p in shots.values())
+
+
+def test_page_check_reports_external_loads_and_script_errors(tmp_path):
+    """Negative control: the in-page check fails on a blocked external image and a script error."""
+    page = write_report(tmp_path / "bad.html", title="Bad", sections=[], settings={},
+                        version="0.0.test")
+    text = page.read_text(encoding="utf-8")
+    text = text.replace("</main>", '<img src="http://127.0.0.1:9/x.png" alt="external">\n'
+                                   "<script>undefinedFunction();</script>\n</main>")
+    page.write_text(text, encoding="utf-8")
+    attrs, status = _status(_run(["--dump-dom", page.as_uri()], tmp_path))
+    assert attrs["data-ok"] == "false", status
+    assert attrs["data-broken"] == "1" and int(attrs["data-errors"]) >= 2, status
+    assert "blocked load of http://127.0.0.1:9/x.png" in status
+    assert "undefinedFunction is not defined" in status

@@ -91,6 +91,8 @@ def test_report_is_self_contained_and_complete(tmp_path, energy_fig):
                      "Settings", "0.999", "yes", "no", "\u2013"):
         assert expected in body, expected
     assert text.count("<section") == 3                    # content, viewer, settings
+    # the browser itself refuses any external load
+    assert "Content-Security-Policy\" content=\"default-src 'none'; img-src data:;" in text
     assert sorted(os.listdir(tmp_path)) == ["given.png", "r.html"]
 
 
@@ -111,8 +113,14 @@ def test_text_is_escaped(tmp_path):
     assert payload["grains"][0]["group"] == evil
 
 
+def test_date_from_source_date_epoch(tmp_path, monkeypatch):
+    monkeypatch.setenv("SOURCE_DATE_EPOCH", "1700000000")
+    out = write_report(tmp_path / "r.html", title="t", sections=[], settings={}, version="1")
+    assert "2023-11-14 22:13 UTC" in out.read_text(encoding="utf-8")
+
+
 def test_viewer_payload_groups_colours_and_rounding():
-    real = _tetra(12.345678912, name="stone_000")
+    real = _tetra(12.345678912, name="stone_000").with_(unit="cm")
     payload = viewer_payload({"real": [real], "generated": [(real.vertices, real.faces)] * 2})
     grains = payload["grains"]
     assert [g["label"] for g in grains] == ["stone_000", "generated 1", "generated 2"]
@@ -120,6 +128,7 @@ def test_viewer_payload_groups_colours_and_rounding():
     v = np.array(grains[0]["vertices"]).reshape(-1, 3)
     assert np.allclose(v, real.vertices, atol=1e-4 * 12.3, rtol=0)
     assert grains[0]["faces"] == real.faces.ravel().tolist()
+    assert grains[0]["unit"] == "cm" and grains[1]["unit"] == ""
     assert viewer_payload([real])["grains"][0]["group"] == "grains"
 
 

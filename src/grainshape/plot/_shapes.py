@@ -56,7 +56,7 @@ def progressive_reconstruction_figure(reconstructions, real, *, n_modes=None, en
     ncols = _positive_int(ncols, "ncols")
     if n_modes is None:
         n_modes = list(range(1, len(recs) + 1))
-    n_modes = [int(k) for k in n_modes]
+    n_modes = [_positive_int(k, "n_modes") for k in n_modes]
     if len(n_modes) != len(recs):
         raise ParameterError(f"`n_modes` must give one count per reconstruction ({len(recs)}), "
                              f"got {len(n_modes)}")

@@ -287,7 +287,8 @@ def write_report(path: str | os.PathLike, *, title: str, sections, settings: Map
         Grains for the interactive 3D viewer (``{"real": [...], "generated": [...]}``); each a
         ``TriangleMesh`` or ``(vertices, faces)``. No viewer when None.
     date : str or datetime, optional
-        Date written in the report; the current UTC time by default.
+        Date written in the report; by default ``$SOURCE_DATE_EPOCH`` when set (reproducible
+        builds), else the current UTC time.
     dpi : float
         Resolution of matplotlib figures embedded as PNG.
 
@@ -319,7 +320,10 @@ def write_report(path: str | os.PathLike, *, title: str, sections, settings: Map
         raise ParameterError(f"`dpi` must be a positive number, got {dpi!r}")
     items = _as_sections(sections)
     if date is None:
-        date = _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
+        epoch = os.environ.get("SOURCE_DATE_EPOCH", "").strip()
+        when = _dt.datetime.fromtimestamp(int(epoch), _dt.UTC) if epoch.isdigit() else \
+            _dt.datetime.now(_dt.UTC)
+        date = when.strftime("%Y-%m-%d %H:%M UTC")
     elif isinstance(date, _dt.datetime):
         date = date.isoformat(timespec="minutes")
     elif not isinstance(date, str):

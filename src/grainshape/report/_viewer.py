@@ -42,15 +42,15 @@ def json_for_script(obj) -> str:
             .replace("\u2028", "\\u2028").replace("\u2029", "\\u2029"))
 
 
-def _mesh_arrays(obj, where: str) -> tuple[np.ndarray, np.ndarray, str]:
+def _mesh_arrays(obj, where: str) -> tuple[np.ndarray, np.ndarray, str, str]:
     if isinstance(obj, TriangleMesh):
-        return obj.vertices, obj.faces, obj.name
+        return obj.vertices, obj.faces, obj.name, obj.unit
     if isinstance(obj, Sequence) and not isinstance(obj, str) and len(obj) == 2:
         try:
             mesh = TriangleMesh(obj[0], obj[1])
         except (TypeError, ValueError) as exc:
             raise ParameterError(f"`viewer_grains` {where}: {exc}") from exc
-        return mesh.vertices, mesh.faces, ""
+        return mesh.vertices, mesh.faces, "", ""
     raise ParameterError(f"`viewer_grains` {where} must be a TriangleMesh or a (vertices, faces) "
                          f"pair, got {type(obj).__name__}")
 
@@ -81,7 +81,7 @@ def viewer_payload(viewer_grains) -> dict:
             color = _OTHER_COLORS[other % len(_OTHER_COLORS)]
             other += 1
         for i, obj in enumerate(meshes):
-            v, f, name = _mesh_arrays(obj, f"[{group!r}][{i}]")
+            v, f, name, unit = _mesh_arrays(obj, f"[{group!r}][{i}]")
             if not np.all(np.isfinite(v)):
                 raise ParameterError(f"`viewer_grains[{group!r}][{i}]` has non-finite vertices")
             if len(f) == 0:
@@ -93,6 +93,7 @@ def viewer_payload(viewer_grains) -> dict:
                 "label": name or f"{group} {i + 1}",
                 "group": group,
                 "color": list(color),
+                "unit": unit,
                 "vertices": np.round(v, decimals).ravel().tolist(),
                 "faces": f.ravel().tolist(),
             })

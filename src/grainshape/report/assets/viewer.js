@@ -73,7 +73,8 @@
       normals[3 * i] = nx / len; normals[3 * i + 1] = ny / len; normals[3 * i + 2] = nz / len;
     }
     return {label: grain.label, group: grain.group, color: grain.color, points: pts,
-            faces: f, normals: normals, nFaces: m, size: r};
+            faces: f, normals: normals, nFaces: m, size: r, unit: grain.unit || "",
+            extent: [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]]};
   }
 
   var LIGHT = (function () { var l = [-0.45, 0.6, 0.75], s = Math.hypot(l[0], l[1], l[2]);
@@ -244,8 +245,10 @@
     function choose(i) {
       state.index = i; renderer.load(grains[i]); redraw();
       var g = grains[i];
+      var box = g.extent.map(function (x) { return x.toPrecision(3); }).join(" \u00d7 ");
       info.textContent = g.group + ": " + g.label + " \u2014 " + g.nFaces + " faces, " +
-        (g.points.length / 3) + " vertices, renderer " + renderer.name;
+        (g.points.length / 3) + " vertices, box " + box + (g.unit ? " " + g.unit : "") +
+        " (each grain fills the view), renderer " + renderer.name;
     }
     var groups = {};
     grains.forEach(function (g, i) {
