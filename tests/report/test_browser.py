@@ -143,8 +143,10 @@ def test_screenshot_shows_the_viewer(tmp_path):
         grain = (rgb[..., 2] - rgb[..., 0] >= 6) & (rgb.mean(axis=2) > 50) & \
                 (rgb.mean(axis=2) < 240)
         assert grain.sum() > 10_000, f"{name}: only {grain.sum()} grain-coloured pixels"
-        shots[name] = shot
-    assert all(p.stat().st_size > 10_000 for p in shots.values())
+        shots[name] = grain
+    # WebGL (depth buffer) and the canvas-2D painter's algorithm draw the same silhouette
+    a, b = shots["default"], shots["canvas2d"]
+    assert (a & b).sum() / (a | b).sum() > 0.95
 
 
 def test_page_check_reports_external_loads_and_script_errors(tmp_path):
