@@ -201,3 +201,14 @@ def test_parser_lists_all_commands():
     help_text = build_parser().format_help()
     for command in COMMANDS:
         assert command in help_text
+
+
+def test_generate_same_grains_for_any_number_of_jobs(study, tmp_path):
+    serial, pooled = tmp_path / "serial", tmp_path / "pooled"
+    # 2500 grains: three chunks of the fixed chunk plan, spread over two processes
+    for out, jobs in ((serial, "1"), (pooled, "2")):
+        assert main(["generate", str(study), "--count", "2500", "--seed", "11", "--format",
+                     "none", "--jobs", jobs, "--output", str(out), "-q"]) == 0
+    a, b = _csv(serial / "properties.csv"), _csv(pooled / "properties.csv")
+    assert len(a) == 2500 and a == b
+    assert len({r["name"] for r in a}) == 2500

@@ -249,10 +249,10 @@ class Console:
         if self.quiet:
             return None
 
-        def wrap(iterable, total=None):
+        def wrap(iterable):
             from tqdm import tqdm
 
-            return tqdm(iterable, desc=desc, total=total, unit="grain", leave=False,
+            return tqdm(iterable, desc=desc, leave=False,
                         file=sys.stderr, dynamic_ncols=True, mininterval=0.3,
                         disable=None if not self.verbose else False)
 
@@ -478,6 +478,7 @@ def _cmd_generate(args, console: Console) -> int:
                                output=args.output, fmt=_default(args.format, "stl"),
                                max_vertices=args.max_vertices, convex=args.convex,
                                copula=args.copula, marginal=args.marginal, n_modes=args.modes,
+                               jobs=_default(args.jobs, 1), scheduler=args.scheduler,
                                progress=console.progress("generating"))
     _write_config(args.output, "generate", args)
     console.info(f"generated {result.count} grains (rejection rate "

@@ -372,22 +372,48 @@ def generated_properties(generator, generated) -> dict[str, np.ndarray]:
     return {k: out[k] for k in PROPERTY_COLUMNS}
 
 
+def _generate_chunk(chunk, *, generator, fmt: str, folder: Path | None,
+                    max_vertices: int | None, convex: bool):
+    """One chunk of :func:`generate`: draw, measure, and write or return the meshes."""
+    import dataclasses
+
+    from . import export
+
+    grains = generator.sample(chunk.size, chunk.rng())
+    grains = dataclasses.replace(grains, first_index=chunk.start)
+    table = generated_properties(generator, grains)
+    meshes = [] if fmt == "none" else generator.meshes(grains)
+    if fmt in ("stl", "obj", "ply"):
+        if max_vertices is not None or convex:
+            meshes, _ = export.prepare_polyhedra(meshes, convex=convex, max_vertices=max_vertices)
+        export.write_meshes(meshes, folder, fmt)
+        meshes = []
+    return grains.names, table, grains.n_drawn, meshes
+
+
 def generate(model_path: str | os.PathLike, *, count: int, seed: int = 0,
              output: str | os.PathLike, fmt: str = "stl", max_vertices: int | None = None,
              convex: bool = False, copula: str | None = None, marginal: str | None = None,
-             n_modes: int | None = None, chunk: int = 10_000, progress: Progress = None) -> Generation:
+             n_modes: int | None = None, jobs: int = 1, scheduler: str | None = None,
+             progress: Progress = None) -> Generation:
     """Generate ``count`` virtual grains from a saved model or generator and write them.
 
-    Grains are drawn in chunks of ``chunk`` (bounded memory for 10^6 grains); the properties table
-    streams to ``output/properties.csv``. Mesh formats write one file per grain
+    The grains are drawn in fixed chunks of :data:`grainshape.parallel.DEFAULT_CHUNK_SIZE`, chunk
+    ``i`` from child ``i`` of ``numpy.random.SeedSequence(seed)`` (:func:`grainshape.parallel.
+    map_chunks`): the same seed gives the same grains for any ``jobs`` or ``scheduler``, and
+    memory holds one chunk of radii per worker. Mesh formats write one file per grain
     (``stl``/``obj``/``ply``), ``yade`` one ``ymport.textPolyhedra`` file and a deposition script,
     ``lmgc90`` one file per grain with an index and a loader, ``none`` the properties only.
+    ``output/properties.csv`` has one row per grain, ``output/generator.npz`` the fitted generator.
     """
+    from functools import partial
+
     from . import export
     from .generate import open_generator
+    from .parallel import DEFAULT_CHUNK_SIZE, map_chunks
 
     count = _check_int(count, "count", 1)
-    chunk = _check_int(chunk, "chunk", 1)
+    jobs = _check_int(jobs, "jobs", 1)
     if fmt not in ("stl", "obj", "ply", "yade", "lmgc90", "none"):
         raise ParameterError(f"`fmt` must be one of stl, obj, ply, yade, lmgc90, none, got {fmt!r}")
     if max_vertices is not None:
@@ -397,55 +423,37 @@ def generate(model_path: str | os.PathLike, *, count: int, seed: int = 0,
                              "polyhedral DEM run takes; write fewer or use --format none")
     options = {k: v for k, v in (("copula", copula), ("marginal", marginal),
                                  ("n_modes", n_modes)) if v is not None}
-    model_file = find_model_file(model_path)
-    generator = open_generator(model_file, **options)
+    generator = open_generator(find_model_file(model_path), **options)
     folder = ensure_output_dir(output)
-    files: dict[str, Path] = {}
-    names: list[str] = []
-    columns: dict[str, list[np.ndarray]] = {k: [] for k in PROPERTY_COLUMNS}
-    keep_meshes = fmt in ("yade", "lmgc90")
-    meshes_all: list[TriangleMesh] = []
-    rejection = 0.0
-    written: list[Path] = []
-    stream = generator.sample_iter(count, np.random.default_rng(seed), chunk=chunk)
-    if progress is not None:
-        stream = progress(stream, total=-(-count // chunk))
+    work = partial(_generate_chunk, generator=generator, fmt=fmt, folder=folder,
+                   max_vertices=max_vertices, convex=convex)
     try:
-        for batch in stream:
-            rejection = batch.rejection_rate
-            names.extend(batch.names)
-            table = generated_properties(generator, batch)
-            for k in PROPERTY_COLUMNS:
-                columns[k].append(table[k])
-            if fmt == "none":
-                continue
-            meshes = generator.meshes(batch)
-            if fmt in ("stl", "obj", "ply"):
-                if max_vertices is not None or convex:
-                    meshes, _ = export.prepare_polyhedra(meshes, convex=convex,
-                                                         max_vertices=max_vertices)
-                written.extend(export.write_meshes(meshes, folder, fmt))
-            else:
-                meshes_all.extend(meshes)
+        parts = map_chunks(work, count, seed=seed, chunk_size=DEFAULT_CHUNK_SIZE, jobs=jobs,
+                           scheduler=scheduler, progress=progress)
+        names = [n for part in parts for n in part[0]]
+        table = {k: np.concatenate([part[1][k] for part in parts]) for k in PROPERTY_COLUMNS}
+        drawn = sum(part[2] for part in parts)
+        files: dict[str, Path] = {}
         reduction = None
-        if keep_meshes:
-            exported, reduction = export_meshes(meshes_all, output=folder, fmt=fmt,
+        if fmt in ("yade", "lmgc90"):
+            meshes = [m for part in parts for m in part[3]]
+            exported, reduction = export_meshes(meshes, output=folder, fmt=fmt,
                                                 max_vertices=max_vertices, convex=True)
             files.update(exported)
-        full = {k: np.concatenate(v) for k, v in columns.items()}
-        export.write_properties_csv(full, names, folder / "properties.csv",
+        elif fmt != "none":
+            files[f"{count} {fmt} files"] = folder
+        export.write_properties_csv(table, names, folder / "properties.csv",
                                     columns=PROPERTY_COLUMNS)
         files["properties.csv"] = folder / "properties.csv"
         generator.save(folder / "generator.npz")
         files["generator.npz"] = folder / "generator.npz"
     except BaseException:
-        for p in written:  # no half-written set of grain files
-            p.unlink(missing_ok=True)
+        if fmt in ("stl", "obj", "ply"):  # no half-written set of grain files
+            for path in folder.glob(f"grain_*.{fmt}"):
+                path.unlink(missing_ok=True)
         raise
-    if written:
-        files[f"{len(written)} {fmt} files"] = folder
-    return Generation(count=count, table=full, names=names, rejection_rate=float(rejection),
-                      files=files, reduction=reduction)
+    return Generation(count=count, table=table, names=names,
+                      rejection_rate=1.0 - count / drawn, files=files, reduction=reduction)
 
 
 # --------------------------------------------------------------------------------------------
@@ -727,8 +735,6 @@ def report(folder: str | os.PathLike, *, output: str | os.PathLike | None = None
                  f"{int((nsf == 0).sum())} star-shaped from their centroid "
                  f"({100 * (nsf == 0).mean():.1f} %). Radial functions on {len(dataset.directions)} "
                  f"directions ({dataset.provenance.get('path', '')} sampling).")
-    recon_rows = study.summary_rows()
-    recon_headers = list(recon_rows[0].keys()) if recon_rows else []
     out_sections = [
         Section("Real grains", text=data_text, tables=[Table(
             ("descriptor", "median", "min", "max"), summary,
@@ -736,15 +742,26 @@ def report(folder: str | os.PathLike, *, output: str | os.PathLike | None = None
     ]
     order = ["Directions on the sphere", "Shape model (POD)", "Reconstruction", "POD coefficients",
              "Shapes of the modes", "Virtual grains"]
+    shown_k = [k for k in (*range(1, 11), 12, 15, 20, 30, 40, 50, 75, 100, 150, 200, 300)
+               if k < model.n_modes] + [model.n_modes]
     tables_of = {
-        "Shape model (POD)": [Table(("k", "energy", "error"),
-                                    [(int(k), float(e), float(r)) for k, e, r in
-                                     zip(study.energy_k[:60], study.energy[:60],
-                                         study.error[:60], strict=True)],
-                                    caption="Energy captured by the first k modes (first 60)")],
-        "Reconstruction": [Table(recon_headers, [[r[h] for h in recon_headers] for r in recon_rows],
-                                 caption="Modes per error threshold and KS tests, real against "
-                                         "reconstructed grains (radial meshes)")],
+        "Shape model (POD)": [
+            Table(("k", "energy", "error"),
+                  [(k, float(study.energy[k - 1]), float(study.error[k - 1])) for k in shown_k],
+                  caption="Energy captured by the first k modes (energy.csv has every k)"),
+            *_csv_tables(folder, (
+                ("harmonics.csv", "POD against spherical harmonics of degree L on the same "
+                                  "directions: relative squared error per number of per-grain "
+                                  "coefficients (training grains and held-out grains)"),
+                ("heldout.csv", "Held-out check: POD fitted on two thirds of the grains, "
+                                "projection error of the remaining third against k"))),
+        ],
+        "Reconstruction": [Table(*reconstruction_summary(study, reference=ref),
+                                 caption=f"Modes per POD error threshold, KS p-values of real "
+                                         f"({label}) against reconstructed grains, and relative "
+                                         "volume and area errors (%)")
+                           for ref, label in (("radial", "radial meshes of all modes"),
+                                              ("original", "original meshes, exact"))],
         "Virtual grains": [Table(_KS_HEADERS, ks_rows(ks),
                                  caption=f"KS tests: {len(next(iter(gen_table.values())))} "
                                          "generated grains against the real grains (radial "
@@ -774,6 +791,33 @@ def report(folder: str | os.PathLike, *, output: str | os.PathLike | None = None
     for f in figures:
         f.figure.clear()
     return path
+
+
+def _csv_tables(folder: Path, specs, max_rows: int = 40) -> list:
+    """Report tables of CSV files of an analysis folder (those present), rows thinned to fit."""
+    from .report import Table
+
+    out = []
+    for name, caption in specs:
+        path = folder / name
+        if not path.is_file():
+            continue
+        with open(path, newline="", encoding="utf-8") as handle:
+            rows = list(csv.reader(handle))
+        header, body = rows[0], rows[1:]
+        if len(body) > max_rows:
+            step = -(-len(body) // max_rows)
+            body = body[::step] + ([body[-1]] if (len(body) - 1) % step else [])
+
+        def cell(text):
+            try:
+                value = float(text)
+            except ValueError:
+                return text
+            return int(value) if value.is_integer() and "." not in text else value
+
+        out.append(Table(header, [[cell(c) for c in r] for r in body], caption=caption))
+    return out
 
 
 def _mesh_of(dataset, i: int) -> TriangleMesh:
@@ -836,7 +880,8 @@ def demo(output: str | os.PathLike, *, directions: int = 500, path: str = "two-s
     files = write_analysis(analysis, output)
     generation = generate(output / "model.npz", count=count, seed=seed, output=output / "generated",
                           fmt=fmt, max_vertices=max_vertices, copula=copula, marginal=marginal,
-                          n_modes=n_modes, progress=bar("generating"))
+                          n_modes=n_modes, jobs=jobs, scheduler=scheduler,
+                          progress=bar("generating"))
     files.update({f"generated/{k}": v for k, v in generation.files.items()})
     validation = validation_study(analysis.dataset, analysis.model,
                                   sizes=tuple(sizes or DEFAULT_SIZES), rng=seed,
