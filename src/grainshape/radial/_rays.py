@@ -19,9 +19,11 @@ Engines (both return float64 distances that agree to rounding):
     Pure numpy / scipy fallback without a rays x faces product. Each triangle's radial projection
     is the spherical triangle of its corner directions, which lies inside the cap centred on
     their normalised mean with the largest corner angle as radius (when that radius is below
-    90 degrees; otherwise every direction is a candidate). A :class:`scipy.spatial.cKDTree` of the
-    directions returns the candidate rays of each cap, and a vectorised Moller-Trumbore test runs
-    on the candidate (ray, triangle) pairs only, in chunks.
+    90 degrees; otherwise every direction is a candidate). Candidate (ray, triangle) pairs come
+    from :class:`scipy.spatial.cKDTree` ball queries: a tree of the cap centres queried once per
+    ray for the 99 % of triangles with the smallest caps, a tree of the directions queried once
+    per triangle for the rest; a vectorised Moller-Trumbore test then runs on the candidate pairs
+    only, in chunks.
 ``"auto"``
     ``"embree"`` when :mod:`embreex` imports, else ``"numpy"``.
 """
@@ -43,7 +45,7 @@ _BARY_EPS = 1e-10
 #: Candidate (ray, triangle) pairs tested at once by the numpy engine.
 _PAIR_CHUNK = 1 << 20
 #: Triangles whose caps are queried at once by the numpy engine.
-_TRI_CHUNK = 1 << 17
+_TRI_CHUNK = 1 << 19
 
 
 @dataclass(frozen=True, eq=False)
@@ -119,8 +121,12 @@ def _moller_trumbore(d: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray)
     return t, valid
 
 
-def _candidate_pairs(tree, tri: np.ndarray):
-    """(ray index, triangle index) pairs whose ray may hit the triangle (cap test)."""
+def _caps(tri: np.ndarray):
+    """Bounding caps of the radial projections of triangles (T, 3, 3): centres (T, 3), chords (T,).
+
+    The chord is ``2 sin(angle / 2)`` of the cap's angular radius (plus a small margin), or 2.5
+    (every direction) when the cap is not convex (radius >= 90 degrees) or undefined.
+    """
     norms = np.linalg.norm(tri, axis=2)                                   # (T, 3)
     u = tri / norms[..., None]
     centre = u.sum(axis=1)
@@ -130,12 +136,45 @@ def _candidate_pairs(tree, tri: np.ndarray):
     cos_min = np.min(np.einsum("tki,ti->tk", u, centre), axis=1)
     angle = np.arccos(np.clip(cos_min, -1.0, 1.0)) + 1e-7
     chord = np.where(safe & (angle < 0.5 * np.pi), 2.0 * np.sin(0.5 * angle), 2.5)
-    lists = tree.query_ball_point(centre, chord, return_sorted=False)
+    return centre, chord
+
+
+def _flatten(lists) -> tuple[np.ndarray, np.ndarray]:
+    """Object array of index lists -> (owner index, item) pairs."""
     counts = np.fromiter((len(x) for x in lists), dtype=np.int64, count=len(lists))
-    rays = (np.concatenate([np.asarray(x, dtype=np.int64) for x in lists if x])
-            if counts.any() else np.zeros(0, dtype=np.int64))
-    tris = np.repeat(np.arange(len(tri)), counts)
-    return rays, tris
+    if not counts.any():
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    items = np.concatenate([np.asarray(x, dtype=np.int64) for x in lists if len(x)])
+    return np.repeat(np.arange(len(lists)), counts), items
+
+
+def _candidate_pairs(d: np.ndarray, ray_tree, tri: np.ndarray):
+    """(ray index, triangle index) pairs whose ray may hit the triangle (cap test).
+
+    Triangles with caps up to the 99th-percentile chord are found from the rays (one tree of cap
+    centres, one ball query per ray with that chord); the few larger ones query the rays
+    themselves. Either way Python handles one list per ray or per large triangle, never one
+    per pair.
+    """
+    from scipy.spatial import cKDTree
+
+    centre, chord = _caps(tri)
+    limit = float(np.quantile(chord, 0.99)) if len(chord) > 200 else -1.0
+    small = np.flatnonzero(chord <= limit)
+    large = np.flatnonzero(chord > limit)
+    rays, tris = [], []
+    if small.size:
+        tree = cKDTree(centre[small])
+        owner, item = _flatten(tree.query_ball_point(d, limit, return_sorted=False))
+        keep = chord[small[item]] >= np.linalg.norm(d[owner] - centre[small[item]], axis=1)
+        rays.append(owner[keep])
+        tris.append(small[item[keep]])
+    if large.size:
+        owner, item = _flatten(ray_tree.query_ball_point(centre[large], chord[large],
+                                                         return_sorted=False))
+        rays.append(item)
+        tris.append(large[owner])
+    return np.concatenate(rays), np.concatenate(tris)
 
 
 def _numpy_engine(v: np.ndarray, faces: np.ndarray, d: np.ndarray):
@@ -144,10 +183,10 @@ def _numpy_engine(v: np.ndarray, faces: np.ndarray, d: np.ndarray):
     m = len(d)
     outer = np.full(m, -np.inf)
     inner = np.full(m, np.inf)
-    tree = cKDTree(d)
+    ray_tree = cKDTree(d)
     for start in range(0, len(faces), _TRI_CHUNK):
         tri = v[faces[start:start + _TRI_CHUNK]]                          # (T, 3, 3)
-        rays, tris = _candidate_pairs(tree, tri)
+        rays, tris = _candidate_pairs(d, ray_tree, tri)
         for p in range(0, len(rays), _PAIR_CHUNK):
             r, k = rays[p:p + _PAIR_CHUNK], tris[p:p + _PAIR_CHUNK]
             t, valid = _moller_trumbore(d[r], tri[k, 0], tri[k, 1], tri[k, 2])
@@ -182,9 +221,21 @@ def _refine(v, faces, d, hit_face, estimate, table):
     return out
 
 
+class _LazyTable:
+    """The vertex -> faces table, built on first use (most casts never need it)."""
+
+    def __init__(self, faces: np.ndarray, n_vertices: int):
+        self.faces, self.n_vertices, self.value = faces, n_vertices, None
+
+    def get(self):
+        if self.value is None:
+            self.value = _vertex_faces(self.faces, self.n_vertices)
+        return self.value
+
+
 def _refine_around(v, faces, d, hit_face, estimate, table):
     """Exact hit nearest to the estimate among the faces sharing a corner with the hit face."""
-    offsets, around = table
+    offsets, around = table.get()
     corners = faces[hit_face]                                             # (K, 3)
     start = offsets[corners]
     count = offsets[corners + 1] - start                                  # (K, 3)
@@ -224,7 +275,7 @@ def _embree_engine(v: np.ndarray, faces: np.ndarray, d: np.ndarray, bound: float
     hit_out = np.asarray(outward["primID"], dtype=np.int64)
     outer = np.full(m, -np.inf)
     inner = np.full(m, np.inf)
-    table = _vertex_faces(faces, len(v))
+    table = _LazyTable(faces, len(v))
     ok = hit_in >= 0
     if ok.any():
         est = bound - np.asarray(inward["tfar"], dtype=np.float64)[ok]
@@ -293,7 +344,8 @@ def cast_radii(mesh: TriangleMesh, directions, *, origin=(0.0, 0.0, 0.0), engine
     elif engine == "embree" and not _embree_available():
         raise ParameterError("`engine` 'embree' needs the embreex package, which is not installed")
     v = mesh.vertices - o
-    used = np.unique(mesh.faces)
+    used = np.zeros(len(v), dtype=bool)
+    used[mesh.faces.ravel()] = True
     dist = np.linalg.norm(v[used], axis=1)
     bound = float(dist.max())
     if dist.min() <= 1e-12 * bound:
