@@ -109,7 +109,7 @@ def test_files_hold_centred_hulls_with_one_based_faces(stones5, tmp_path):
     assert index["scale"] == 0.01 and index["faces_are_one_based"] is True
     hulls, _ = prepare_polyhedra(stones5, convex=True, max_vertices=30)
     placed, layout = layout_grains(hulls, rng=4)
-    for entry, hull, grain in zip(index["grains"], hulls, placed):
+    for entry, hull, grain in zip(index["grains"], hulls, placed, strict=True):
         with np.load(tmp_path / "lmgc" / entry["file"]) as data:
             v, f = data["vertices"], data["faces"]
         assert f.min() == 1 and f.max() == len(v) <= 30
@@ -139,7 +139,7 @@ def test_loader_script_builds_the_datbox(stones5, tmp_path, fake_pylmgc90):
     assert len(grains) == 4 and floor["fixed"] and not any(g["fixed"] for g in grains)
     lowest = min(min(z for _, _, z in g["vertices"]) + g["shift"][2] for g in grains)
     assert max(z for _, _, z in floor["vertices"]) <= lowest
-    for g, entry in zip(grains, index["grains"]):
+    for g, entry in zip(grains, index["grains"], strict=True):
         assert g["shift"] == pytest.approx(entry["position"])
         assert _outward_volume(np.array(g["vertices"]), np.array(g["faces"]) - 1) > 0
     assert _outward_volume(np.array(floor["vertices"]), np.array(floor["faces"]) - 1) > 0

@@ -85,7 +85,7 @@ def test_write_meshes_one_file_per_grain_with_safe_distinct_names(stones5, tmp_p
               stones5[2].with_(name="")]
     paths = write_meshes(meshes, tmp_path / "new" / "folder", "ply")
     assert [p.name for p in paths] == ["stone_a_1.ply", "stone_a_1_2.ply", "grain_00002.ply"]
-    for mesh, path in zip(meshes, paths):
+    for mesh, path in zip(meshes, paths, strict=True):
         back = _trimesh_load(path)
         np.testing.assert_array_equal(back.vertices, mesh.vertices)
     seen = []

@@ -57,7 +57,7 @@ def test_convex_hull_of_a_cube_is_the_cube(cube, signed_volume):
 
 def test_convex_hull_matches_trimesh_on_stones(stones5, signed_volume):
     hulls, report = convexify(stones5)
-    for mesh, hull, change in zip(stones5, hulls, report.relative_volume_change):
+    for mesh, hull, change in zip(stones5, hulls, report.relative_volume_change, strict=True):
         reference = mesh.to_trimesh().convex_hull
         assert signed_volume(hull.vertices, hull.faces) == pytest.approx(reference.volume, rel=1e-10)
         assert len(hull.vertices) == len(reference.vertices)
@@ -88,7 +88,7 @@ def test_reduction_respects_the_bound_and_reports_true_volumes(stones5, signed_v
     if method == "quadric":
         pytest.importorskip("fast_simplification")
     out, report = reduce_meshes(stones5[:3], n, method=method)
-    for mesh, red, i in zip(stones5, out, range(3)):
+    for mesh, red, i in zip(stones5[:3], out, range(3), strict=True):
         assert len(red.vertices) <= n
         assert report.n_vertices_after[i] == len(red.vertices)
         v0 = mesh.to_trimesh().volume

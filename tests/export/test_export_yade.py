@@ -45,14 +45,14 @@ def test_file_parses_back_with_the_documented_format(stones5, tmp_path, signed_v
     assert [g.name for g in grains] == [m.name for m in stones5]
     hulls, _ = prepare_polyhedra(stones5, convex=True, max_vertices=20)
     scale = 0.01  # stones are in cm, YADE in m
-    for g, h in zip(grains, hulls):
+    for g, h in zip(grains, hulls, strict=True):
         assert len(g.vertices) <= 20
         assert signed_volume(g.vertices, g.faces) == pytest.approx(
             signed_volume(h.vertices, h.faces) * scale**3, rel=1e-9)
         assert g.to_trimesh().is_convex
     blocks = _ymport_blocks(path)
     assert len(blocks) == len(stones5)
-    for b, g in zip(blocks, grains):
+    for b, g in zip(blocks, grains, strict=True):
         np.testing.assert_array_equal(b, g.vertices)
 
 
@@ -73,7 +73,7 @@ def test_layout_rotations_keep_volumes_and_are_seeded(stones5, signed_volume):
     a, la = layout_grains(stones5, rng=11)
     b, _ = layout_grains(stones5, rng=11)
     c, _ = layout_grains(stones5, rng=12)
-    for m, x, y, z in zip(stones5, a, b, c):
+    for m, x, y, z in zip(stones5, a, b, c, strict=True):
         np.testing.assert_array_equal(x.vertices, y.vertices)
         assert not np.allclose(x.vertices, z.vertices)
         assert signed_volume(x.vertices, x.faces) == pytest.approx(

@@ -167,7 +167,7 @@ def write_lmgc90(meshes: Sequence[TriangleMesh], folder: str | os.PathLike, *,
                                    rng=rng)
     stems = file_stems(meshes)
     entries = []
-    for stem, mesh, pos in zip(stems, placed, layout["positions"]):
+    for stem, mesh, pos in zip(stems, placed, layout["positions"], strict=True):
         volume = volume_area_centroid(mesh.vertices, mesh.faces)[0]
         local = (mesh.vertices - pos) * scale
         buffer = io.BytesIO()

@@ -227,7 +227,7 @@ def write_meshes(meshes: Sequence[TriangleMesh], folder: str | os.PathLike, fmt:
     fmt = _resolve_format(Path("x"), fmt)
     folder = ensure_output_dir(folder)
     paths = [folder / f"{stem}.{fmt}" for stem in file_stems(meshes)]
-    pairs = list(zip(meshes, paths))
+    pairs = list(zip(meshes, paths, strict=True))
     for mesh, path in (pairs if progress is None else progress(pairs)):
         write_mesh(mesh, path, fmt, ascii=ascii)
     return paths
@@ -271,7 +271,7 @@ def write_collection(meshes: Sequence[TriangleMesh], path: str | os.PathLike,
 
     def concatenated():
         v = np.concatenate([m.vertices for m in meshes])
-        f = np.concatenate([m.faces + o for m, o in zip(meshes, offsets)])
+        f = np.concatenate([m.faces + o for m, o in zip(meshes, offsets, strict=True)])
         return v, f
 
     if fmt == "obj":
@@ -279,18 +279,18 @@ def write_collection(meshes: Sequence[TriangleMesh], path: str | os.PathLike,
 
         def parts():
             yield head
-            for m, name, o in zip(meshes, names, offsets):
+            for m, name, o in zip(meshes, names, offsets, strict=True):
                 yield from _obj_body(m.vertices, m.faces, name, int(o))
 
         _write_chunks(path, parts(), False)
     elif fmt == "ply":
         comments = _comments(meshes) + [f"grains {len(meshes)}"] + [
-            f"grain {i} {name} {a} {b}" for i, (name, a, b) in enumerate(zip(names, nv, nf))]
+            f"grain {i} {name} {a} {b}" for i, (name, a, b) in enumerate(zip(names, nv, nf, strict=True))]
         v, f = concatenated()
         _write_chunks(path, _ply(v, f, not ascii, comments), not ascii)
     elif ascii:
         def solids():
-            for m, name in zip(meshes, names):
+            for m, name in zip(meshes, names, strict=True):
                 yield from _stl_ascii_solid(m.vertices, m.faces, name)
 
         _write_chunks(path, solids(), False)

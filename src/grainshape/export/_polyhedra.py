@@ -30,7 +30,6 @@ Methods of :func:`reduce_vertices`
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 
@@ -470,7 +469,7 @@ def _measure(before: list[TriangleMesh], after: list[TriangleMesh], methods: lis
         return np.pi ** (1.0 / 3.0) * (6.0 * va[:, 0]) ** (2.0 / 3.0) / va[:, 1]
 
     r_eq = (3.0 * vab[:, 0] / (4.0 * np.pi)) ** (1.0 / 3.0)
-    dev = np.array([0.0 if a is b else surface_deviation(a, b) for a, b in zip(before, after)])
+    dev = np.array([0.0 if a is b else surface_deviation(a, b) for a, b in zip(before, after, strict=True)])
     return ReductionReport(
         names=tuple(m.name for m in before),
         method=tuple(methods),

@@ -89,5 +89,5 @@ def write_properties_csv(table: Mapping[str, np.ndarray], names: Sequence[str],
     with atomic_write(path, "w") as handle:
         writer = csv.writer(handle, lineterminator="\n")
         writer.writerow(header)
-        writer.writerows(zip(*cols))
+        writer.writerows(zip(*cols, strict=True))
     return path

@@ -88,7 +88,7 @@ def layout_grains(meshes: Sequence[TriangleMesh], *, spacing: float | None = Non
     gap = _positive("gap", gap, allow_zero=True)
     centroids = np.array([volume_area_centroid(m.vertices, m.faces)[2] for m in meshes])
     radius = np.array([np.linalg.norm(m.vertices - c, axis=1).max()
-                       for m, c in zip(meshes, centroids)])
+                       for m, c in zip(meshes, centroids, strict=True)])
     need = 2.0 * radius.max()
     if spacing is None:
         spacing = need * (1.0 + gap)
@@ -107,7 +107,7 @@ def layout_grains(meshes: Sequence[TriangleMesh], *, spacing: float | None = Non
         rotations = Rotation.random(len(meshes), random_state=np.random.default_rng(rng)).as_matrix()
         rotations = rotations.reshape(len(meshes), 3, 3)
     placed = [m.transformed(r, p - c @ r.T)
-              for m, r, p, c in zip(meshes, rotations, positions, centroids)]
+              for m, r, p, c in zip(meshes, rotations, positions, centroids, strict=True)]
     if grid is None:
         side = max(1, math.ceil(round(len(meshes) ** (1.0 / 3.0), 9)))
         grid = (side, side, max(1, math.ceil(len(meshes) / side**2)))
@@ -186,7 +186,7 @@ def write_yade(meshes: Sequence[TriangleMesh], path: str | os.PathLike, *,
 
     def chunks():
         yield "".join(f"# {line}\n" for line in header)
-        for i, (m, name) in enumerate(zip(placed, names)):
+        for i, (m, name) in enumerate(zip(placed, names, strict=True)):
             yield f"# grain {i} {name}\n"
             yield _polyhedron_block(i, m.vertices * scale, m.faces)
 
@@ -274,8 +274,7 @@ def read_yade_polyhedra(path: str | os.PathLike) -> list[TriangleMesh]:
 _SCRIPT = r'''# -*- coding: utf-8 -*-
 """Gravity deposition of grainshape polyhedra in a box, for YADE (tested with 2023.02a).
 
-Run headless:   yade -n -x $script_name
-or with the 3D view (remove -n -x, then press play).
+Run (headless, exits at the end):   yade -n -x $script_name     (add -jN for N threads)
 Written by grainshape $version. Every parameter is at the top of this file: edit freely.
 """
 import json
@@ -297,11 +296,10 @@ POISSON = $poisson                     # ks = kn * POISSON
 FRICTION_DEG = $friction_deg           # contact friction angle, degrees
 DAMPING = $damping                     # NewtonIntegrator numerical damping
 DT = $dt                               # time step, s (None: DT_SAFETY x critical step estimate)
-DT_SAFETY = $dt_safety
+DT_SAFETY = $dt_safety                 # fraction of the critical step estimate used when DT is None
 GRAVITY = (0.0, 0.0, -$gravity)
 BOX_MARGIN = $box_margin               # free space around the grid, times the largest grain size
 RECORD_EVERY = $record_every           # steps between two kinetic energy records
-THREADS_NOTE = "use yade -jN for N threads"
 
 mat = PolyhedraMat(density=DENSITY, young=YOUNG, poisson=POISSON,
                    frictionAngle=math.radians(FRICTION_DEG), label="grains")
