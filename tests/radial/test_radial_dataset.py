@@ -132,6 +132,8 @@ def test_bad_files(small, tmp_path):
     cases = {
         "truncated.npz": data[: len(data) // 2],
         "garbage.npz": b"\x00" * 300,
+        "flipped.npz": data[:len(data) // 2] + bytes([data[len(data) // 2] ^ 0xFF])
+        + data[len(data) // 2 + 1:],
     }
     for name, content in cases.items():
         (tmp_path / name).write_bytes(content)

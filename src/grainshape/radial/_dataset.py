@@ -295,6 +295,15 @@ def _screen_zip(path) -> None:
         if not ok:
             raise ModelFileError(path, f"cannot be read as a grainshape {KIND} file (truncated "
                                        "or corrupt: not a zip archive)")
+        try:
+            with zipfile.ZipFile(p) as archive:
+                bad = archive.testzip()
+        except (OSError, zipfile.BadZipFile, EOFError, ValueError) as exc:
+            raise ModelFileError(path, f"cannot be read as a grainshape {KIND} file (truncated "
+                                       f"or corrupt: {exc})") from exc
+        if bad is not None:
+            raise ModelFileError(path, f"cannot be read as a grainshape {KIND} file (truncated "
+                                       f"or corrupt: bad CRC in member {bad!r})")
 
 
 def radial_mesh(radii, directions: DirectionSet, *, name: str = "", unit: str = "") -> TriangleMesh:
@@ -306,6 +315,8 @@ def radial_mesh(radii, directions: DirectionSet, *, name: str = "", unit: str = 
         Positive radial distances.
     directions : DirectionSet
         Its outward faces become the mesh faces.
+    name, unit : str
+        Name and length unit of the mesh.
 
     Returns
     -------

@@ -46,20 +46,25 @@ def _locate(b1: DirectionSet, u: np.ndarray):
         if todo.size == 0:
             break
         k = min(k, len(f))
-        if k < len(f):
-            _, cand = tree.query(u[todo], k=k)
-            cand = np.asarray(cand).reshape(len(todo), k)
-        else:
-            cand = np.broadcast_to(np.arange(len(f)), (len(todo), len(f)))
-        coef = np.einsum("tkij,tj->tki", inv[cand], u[todo])           # (T, k, 3)
-        score = coef.min(axis=2)                                       # most interior facet wins
-        best = np.argmax(score, axis=1)
-        rows = np.arange(len(todo))
-        good = score[rows, best] >= -_INSIDE_EPS
-        chosen = coef[rows, best]
-        facet[todo[good]] = cand[rows, best][good]
-        lam[todo[good]] = chosen[good]
-        todo = todo[~good]
+        left = []
+        # rows per block so that a block holds at most about 2 million candidate facets
+        block = max(1, (1 << 21) // k)
+        for start in range(0, len(todo), block):
+            rows_idx = todo[start:start + block]
+            if k < len(f):
+                _, cand = tree.query(u[rows_idx], k=k)
+                cand = np.asarray(cand).reshape(len(rows_idx), k)
+            else:
+                cand = np.broadcast_to(np.arange(len(f)), (len(rows_idx), len(f)))
+            coef = np.einsum("tkij,tj->tki", inv[cand], u[rows_idx])   # (T, k, 3)
+            score = coef.min(axis=2)                                   # most interior facet wins
+            best = np.argmax(score, axis=1)
+            rows = np.arange(len(rows_idx))
+            good = score[rows, best] >= -_INSIDE_EPS
+            facet[rows_idx[good]] = cand[rows, best][good]
+            lam[rows_idx[good]] = coef[rows, best][good]
+            left.append(rows_idx[~good])
+        todo = np.concatenate(left)
     if todo.size:  # cannot happen for a closed triangulation around the origin
         raise ParameterError(f"{todo.size} directions of `b2` are not covered by `b1`'s faces "
                              "(its triangulation does not close around the origin)")

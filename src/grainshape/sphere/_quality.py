@@ -21,12 +21,14 @@ class DirectionQuality:
     m : int
         Number of directions.
     min_separation : float
-        Smallest angle between two directions (rad). Larger is better; the best packings reach
-        about ``3.8 / sqrt(m)``.
+        Smallest angle between two directions (rad). Larger is better; a perfect hexagonal
+        lattice would reach ``sqrt(8 pi / sqrt 3) / sqrt(m) = 3.81 / sqrt(m)`` (the Fibonacci
+        lattice has about 3.09, :func:`~grainshape.sphere.repulsion` about 3.4).
     covering_radius : float
         Largest angular distance from any point of the sphere to its nearest direction (rad),
         exact: the largest circumradius of the spherical Delaunay (hull) triangles. Smaller is
-        better; about ``2.1 / sqrt(m)`` for good sets.
+        better; ``2.20 / sqrt(m)`` for a perfect hexagonal lattice (Fibonacci about 2.73,
+        repulsion about 2.55).
     riesz_energy : float
         Normalised Riesz 1-energy ``2 E / m^2`` with ``E = sum_{i<j} 1 / |x_i - x_j|``; tends to
         1 for any asymptotically uniform sequence.
@@ -36,7 +38,8 @@ class DirectionQuality:
     weight_spread : float
         Ratio of the largest to the smallest solid-angle weight (1 for a perfectly even set).
     mesh_ratio : float
-        ``2 covering_radius / min_separation`` (>= 1; about 1.1-1.3 for good sets).
+        ``2 covering_radius / min_separation`` (>= 1; 1.155 for a perfect hexagonal lattice,
+        about 1.5 for repulsion and 1.76 for Fibonacci).
     """
 
     m: int

@@ -17,7 +17,7 @@ Algorithm of :func:`repulsion`:
 
 Pairs come from a :class:`scipy.spatial.cKDTree` Verlet list (radius ``rc + h / 2``, rebuilt when a
 point has moved by ``h / 4``), so memory and time grow linearly with ``m`` (about 30 neighbours per
-point). Measured (``benchmarks/radial_fidelity.py --directions``): the descent raises the minimum
+point). Measured (``benchmarks/radial_fidelity.py``, table 1): the descent raises the minimum
 separation from ``3.09 / sqrt(m)`` (Fibonacci) to about ``3.4 / sqrt(m)`` and lowers the covering
 radius from ``2.73 / sqrt(m)`` to about ``2.55 / sqrt(m)``. Longer descents keep lowering the
 energy but create defect lines ("scars") that reduce the minimum separation again, hence the
