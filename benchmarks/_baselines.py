@@ -15,13 +15,15 @@ import numpy as np
 
 
 # ---------------------------------------------------------------------------- row 1
-def trimesh_stone_loop(paths: list[Path], directions: np.ndarray) -> np.ndarray:
+def trimesh_stone_loop(paths: list[Path], directions: np.ndarray
+                       ) -> tuple[np.ndarray, np.ndarray]:
     """Read, measure, align and ray-cast each stone with trimesh, then an SVD of the radii.
 
     Per grain: ``trimesh.load`` (OBJ), volume, area, centre of mass, inertia, principal-axes
     transform, convex-hull volume, and the outermost hit of ``M`` rays from the centroid
     (``mesh.ray.intersects_location``: Embree through embreex when installed). Returns the
-    ``(G, M)`` radii; the centred matrix is decomposed with ``numpy.linalg.svd``.
+    ``(G, M)`` radii and ``(G, 3)`` volume, area, hull volume; the centred radii matrix is
+    decomposed with ``numpy.linalg.svd``.
     """
     import trimesh
 
@@ -30,8 +32,8 @@ def trimesh_stone_loop(paths: list[Path], directions: np.ndarray) -> np.ndarray:
     props = []
     for g, path in enumerate(paths):
         mesh = trimesh.load(path, force="mesh", process=False)
-        props.append((mesh.volume, mesh.area, mesh.center_mass, mesh.moment_inertia,
-                      mesh.convex_hull.volume))
+        mesh.center_mass, mesh.moment_inertia  # noqa: B018 - computed like the library does
+        props.append((mesh.volume, mesh.area, mesh.convex_hull.volume))
         mesh.apply_transform(mesh.principal_inertia_transform)
         origins = np.repeat(mesh.center_mass[None], m, axis=0)
         loc, ray_idx, _ = mesh.ray.intersects_location(origins, directions, multiple_hits=True)
@@ -41,7 +43,7 @@ def trimesh_stone_loop(paths: list[Path], directions: np.ndarray) -> np.ndarray:
         radii[g] = r
     x = radii - radii.mean(axis=0)
     np.linalg.svd(x, full_matrices=False)
-    return radii
+    return radii, np.array(props)
 
 
 # ---------------------------------------------------------------------------- row 2

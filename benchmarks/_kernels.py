@@ -38,3 +38,28 @@ def radial_volume_area(radii: np.ndarray, directions: np.ndarray, faces: np.ndar
             sq += n * n
         area[start:start + chunk] = 0.5 * np.sqrt(sq).sum(axis=1)
     return volume, area
+
+
+def embree_breakdown(vertices: np.ndarray, faces: np.ndarray, directions: np.ndarray
+                     ) -> dict[str, float]:
+    """Wall seconds of the parts of one Embree cast (embreex directly): scene, BVH, queries.
+
+    ``build``: scene + triangle buffers; ``commit``: the first query, which builds the BVH;
+    ``query``: two further passes of ``M`` rays (outward and inward, as cast_radii does).
+    """
+    import time
+
+    from embreex import mesh_construction, rtcore_scene
+
+    t0 = time.perf_counter()
+    scene = rtcore_scene.EmbreeScene()
+    mesh_construction.TriangleMesh(scene, vertices.astype(np.float32), faces.astype(np.int32))
+    t1 = time.perf_counter()
+    d32 = directions.astype(np.float32)
+    zeros = np.zeros_like(d32)
+    scene.run(zeros[:1], d32[:1], output=1)
+    t2 = time.perf_counter()
+    scene.run(zeros, d32, output=1)
+    scene.run(zeros, -d32, output=1)
+    t3 = time.perf_counter()
+    return {"build": t1 - t0, "commit": t2 - t1, "query": t3 - t2}

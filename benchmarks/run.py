@@ -64,7 +64,7 @@ class Config:
         self.fit_shape = (120, 300) if quick else (1000, 2000)
         self.n_generate = 1000 if quick else 10_000
         self.n_write = 200 if quick else 10_000
-        self.stream = (10_000, 100_000) if quick else (100_000, 1_000_000)
+        self.stream = (5_000, 50_000) if quick else (100_000, 1_000_000)
         self.loop_subset = 100 if quick else 500
         self.profiles: list[str] = []
 
@@ -88,15 +88,13 @@ def _read_stones_uncached():
 
 
 def _stone_pipeline(meshes):
-    """measure (descriptors), align + sample + interpolate (build_dataset), POD fit."""
-    from grainshape.geometry import descriptors
+    """build_dataset (measure: all descriptors; align; rays on B1; interpolate to B2) + POD."""
     from grainshape.pod import ShapeModel
     from grainshape.radial import build_dataset
 
     dataset = build_dataset(meshes, directions=_b2())
-    desc = descriptors(meshes, mean_radius=dataset.properties.get("mean_radius"))
     model = ShapeModel().fit(dataset)
-    return dataset, desc, model
+    return dataset, model
 
 
 @functools.lru_cache(maxsize=1)
@@ -107,7 +105,7 @@ def _generator():
 
     ds = _b2()
     try:
-        _, _, model = _stone_pipeline(_data.stone_meshes())
+        _, model = _stone_pipeline(_data.stone_meshes())
         source = "fitted on the 132 stones (500 directions)"
     except ImportError:
         radii = _data.synthetic_radii(132, ds.directions, seed=3)
@@ -154,7 +152,7 @@ def row1(cfg: Config) -> list[Row]:
     row = Row("1", "132 stones: read, measure, align, sample 500 dirs, POD fit",
               target="< 1 s")
     t = timeit(lambda: _stone_pipeline(_read_stones_uncached()), repeats=cfg.repeats)
-    dataset, desc, model = t.result
+    dataset, model = t.result
     row.time, row.runs, row.cpu = t.median, t.runs, t.cpu
     row.met = t.median < 1.0
     row.peak, _ = peak_memory(lambda: _stone_pipeline(_read_stones_uncached()))
@@ -163,16 +161,21 @@ def row1(cfg: Config) -> list[Row]:
         paths = [p for p in paths if str(p).endswith(".obj")]
         tb = timeit(lambda: base.trimesh_stone_loop(paths, _b2().directions),
                     repeats=max(1, cfg.repeats // 2))
-        ref = tb.result
+        ref_radii, ref_props = tb.result
     row.baseline = tb.median
     k90 = model.n_modes_for_error(0.10)
-    dev = np.abs(dataset.radii - ref).max() / np.abs(ref).max()
+    w = _b2().weights
+    rm_ref = ref_radii @ w / w.sum()
+    rm = dataset.properties["mean_radius"]
+    dv = np.abs(dataset.properties["volume"] - ref_props[:, 0]).max() / ref_props[:, 0].max()
     row.notes.append(
-        f"row 1: {len(dataset.radii)} grains x {dataset.radii.shape[1]} directions, "
-        f"{model.n_modes} modes, 90 % energy at {k90} modes; baseline = Python loop over "
-        f"trimesh objects (trimesh.load of the OBJ files, mass properties, principal transform, "
-        f"hull volume, embree ray casting via mesh.ray, SVD); max |radii - baseline radii| = "
-        f"{dev:.1e} of the largest radius"
+        f"row 1: {len(dataset.radii)} grains x {dataset.radii.shape[1]} directions (B1 of "
+        f"{dataset.provenance['b1']['n']} rays per grain, interpolated), {model.n_modes} modes, "
+        f"90 % energy at {k90} modes; baseline = Python loop over trimesh objects (trimesh.load"
+        f" of the OBJ files, volume, area, centre of mass, inertia, principal transform, hull "
+        f"volume, 500 direct rays per grain via mesh.ray (embree), SVD); volumes agree to "
+        f"{dv:.0e}, mean radii to {np.abs(rm - rm_ref).max() / rm_ref.max():.1e} (different "
+        f"axis conventions and ray sets)"
     )
     _profile(cfg, "1", lambda: _stone_pipeline(_read_stones_uncached()))
     return [row]
@@ -187,7 +190,8 @@ def row2(cfg: Config) -> list[Row]:
     rows = []
     tri = mesh.triangles
     origin = np.zeros(3)
-    sub = fibonacci(cfg.mt_rays).directions
+    sub = np.random.default_rng(0).standard_normal((cfg.mt_rays, 3))
+    sub /= np.linalg.norm(sub, axis=1, keepdims=True)
     t0 = time.perf_counter()
     mt = base.moller_trumbore(origin, sub, tri)
     per_ray = (time.perf_counter() - t0) / len(sub)
@@ -213,6 +217,18 @@ def row2(cfg: Config) -> list[Row]:
             check = np.asarray(cast_radii(mesh, sub).radii)
             r.notes[-1] += f"; |cast_radii - brute force| <= {np.nanmax(np.abs(check - mt)):.1e}"
     d = fibonacci(10_000).directions
+    try:
+        parts = [_kernels.embree_breakdown(mesh.vertices, mesh.faces, d)
+                 for _ in range(max(1, cfg.repeats // 2))]
+        med = {k: float(np.median([p[k] for p in parts])) for k in parts[0]}
+        rows[-1].notes.append(
+            f"row 2b: Embree alone on this mesh (embreex directly, benchmarks/_kernels.py): "
+            f"scene {fmt_time(med['build'])}, BVH build at first query "
+            f"{fmt_time(med['commit'])}, then 2 x 10,000 rays {fmt_time(med['query'])} "
+            f"({'within' if med['query'] < 0.050 else 'above'} the 50 ms target without the "
+            "scene and BVH build that cast_radii repeats on every call)")
+    except ImportError:
+        pass
     _profile(cfg, "2b", lambda: cast_radii(mesh, d))
     return rows
 
@@ -341,9 +357,12 @@ def row6(cfg: Config) -> list[Row]:
     rows = []
     times = {}
     for n in (small, large):
-        repeats = cfg.repeats if n == small else 1
-        t = timeit(lambda n=n: _stream(gen, ds, n), repeats=repeats, warmup=n == small)
-        peak, _ = peak_memory(lambda n=n: _stream(gen, ds, n))
+        if n == small:
+            t = timeit(lambda n=n: _stream(gen, ds, n), repeats=max(1, cfg.repeats - 2))
+            peak, _ = peak_memory(lambda n=n: _stream(gen, ds, n))
+        else:   # one run, timed with tracemalloc on (few, large numpy allocations: cheap)
+            peak, t = peak_memory(lambda n=n: timeit(lambda: _stream(gen, ds, n), repeats=1,
+                                                     warmup=False))
         times[n] = t.median
         r = Row(f"6{'ab'[n == large]}", f"stream {n:,} generated grains (properties only)",
                 time=t.median, runs=t.runs, cpu=t.cpu, peak=peak,
@@ -373,8 +392,8 @@ def row6(cfg: Config) -> list[Row]:
              runs=tp.runs, cpu=tp.cpu, target="-")
     rows.append(rp)
     rows[1].notes.append(
-        f"row 6: chunks of 10,000 from GrainGenerator.sample_iter + batched properties, "
-        f"tracemalloc on during the peak-memory run only; time({large:,}) / time({small:,}) ="
+        f"row 6: chunks of 10,000 from GrainGenerator.sample_iter + batched properties "
+        f"(geometry.shared_mass_properties); {large:,} timed once with tracemalloc on; time({large:,}) / time({small:,}) ="
         f" {ratio:.2f} (linear: {large / small:.0f}); linear? "
         f"{'yes' if 0.7 * large / small <= ratio <= 1.3 * large / small else 'NO'}; "
         f"memory growth {fmt_bytes(rows[0].peak)} -> {fmt_bytes(rows[1].peak)}; baseline = "
@@ -424,6 +443,9 @@ def main(argv: list[str] | None = None) -> int:
                         help="smaller sizes and fewer repeats (smoke test)")
     parser.add_argument("--rows", default=",".join(ALL_ROWS),
                         help="comma-separated rows to run (default: all: 1,2,3,4,5,6)")
+    parser.add_argument("--blas-threads", type=int, default=None, metavar="N",
+                        help="limit BLAS threads to N for every row (threadpoolctl; row 3 "
+                             "always measures 1 and 2)")
     parser.add_argument("--profile", action="store_true",
                         help="also print a cProfile summary of the grainshape part of each row")
     args = parser.parse_args(argv)
@@ -443,7 +465,12 @@ def main(argv: list[str] | None = None) -> int:
           " peak mem = tracemalloc peak of one run (numpy included, Embree's C++ BVH not);"
           " extrap = baseline measured on a subset and extrapolated linearly")
     print()
-    table, failures = run(rows, cfg)
+    if args.blas_threads is not None:
+        if not can_set_threads():
+            parser.error("--blas-threads needs threadpoolctl (pip install threadpoolctl)")
+        print(f"BLAS threads limited to {args.blas_threads} for every row (--blas-threads)")
+    with blas_threads(args.blas_threads):
+        table, failures = run(rows, cfg)
     for line in render(table):
         print(line)
     for text in cfg.profiles:
