@@ -16,6 +16,7 @@ import json
 import os
 import tempfile
 import zipfile
+import zlib
 from collections.abc import Iterator, Mapping
 from pathlib import Path
 
@@ -31,6 +32,8 @@ _MAGIC = "grainshape"
 def ensure_output_dir(path: str | os.PathLike) -> Path:
     """Create ``path`` (and parents) if needed and check it is a writable folder."""
     path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise OutputError(path, "the output path exists and is not a folder")
     try:
         path.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -123,7 +126,8 @@ def load_archive(path: str | os.PathLike, *, kind: str,
             arrays = {k[2:]: data[k] for k in files if k.startswith("a_")}
     except ModelFileError:
         raise
-    except (zipfile.BadZipFile, EOFError, OSError, ValueError, KeyError, UnicodeDecodeError) as exc:
+    except (zipfile.BadZipFile, zlib.error, EOFError, OSError, ValueError, KeyError,
+            UnicodeDecodeError) as exc:
         raise ModelFileError(
             path, f"cannot be read as a grainshape {kind} file (truncated or corrupt: {exc})"
         ) from exc
