@@ -153,3 +153,13 @@ def test_bad_parameters(unit_sphere):
         cast_radii(unit_sphere, d, tolerance=-1.0)
     with pytest.raises(StarShapeError, match=r"empty: has no faces"):
         cast_radii(TriangleMesh(np.eye(3), np.zeros((0, 3)), name="empty"), d)
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_cube_closed_form(cube, engine):
+    # 12 large triangles: caps of up to 55 degrees, rays through edges and corners included
+    d = np.vstack([fibonacci(1000).directions, np.eye(3), [[1, 1, 1]] / np.sqrt(3),
+                   [[1, 1, 0]] / np.sqrt(2)])
+    sample = cast_radii(cube, d, origin=(1.0, 2.0, 3.0), engine=engine)
+    np.testing.assert_allclose(sample.radii, 1.0 / np.abs(d).max(axis=1), rtol=1e-12)
+    assert not sample.multiple.any()
