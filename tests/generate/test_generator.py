@@ -181,10 +181,8 @@ def test_load_errors(tmp_path, synthetic_model, synthetic_radii, directions, mak
         GrainGenerator.load(tmp_path / "missing.npz")
 
 
-# numpy.load leaks its file handle when a zip archive is truncated (NpzFile raises after np.load
-# gave up ownership); the ResourceWarning comes from there, not from grainshape code.
-@pytest.mark.filterwarnings("ignore::ResourceWarning")
-@pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")
+# load_archive owns the file handle, so a truncated zip must not leak it (no ResourceWarning
+# under filterwarnings=error once the garbage collector runs).
 def test_load_truncated_file(tmp_path, synthetic_model):
     import gc
 
