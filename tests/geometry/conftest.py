@@ -131,3 +131,16 @@ def shapes() -> SimpleNamespace:
                            rotation_from_quaternion=rotation_from_quaternion,
                            irregular=irregular_grain, direction_set=direction_set,
                            ellipsoid_area=ellipsoid_area)
+
+
+@pytest.fixture(scope="session")
+def stone_radii():
+    """(radii (36, 500), DirectionSet): radial functions of 12 real stones (B2, 500 directions)
+    followed by 24 random convex combinations of them ("generated-like" grains)."""
+    from grainshape.datasets import stones
+    from grainshape.radial import build_dataset
+
+    ds = build_dataset(stones()[:12])
+    rng = np.random.default_rng(99)
+    mix = rng.dirichlet(np.full(12, 0.5), size=24)
+    return np.vstack([ds.radii, mix @ ds.radii]), ds.directions

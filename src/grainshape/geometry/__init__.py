@@ -13,7 +13,13 @@ Definitions of every quantity: docs/architecture.md, "Definitions" and "Principa
   radius, as one array per descriptor; :meth:`ShapeDescriptors.table`.
 """
 
-from ._descriptors import TABLE_KEYS, ShapeDescriptors, descriptors, radial_properties
+from ._descriptors import (
+    BASIC_DESCRIPTORS,
+    TABLE_KEYS,
+    ShapeDescriptors,
+    descriptors,
+    radial_properties,
+)
 from ._frame import Frame, align, align_all, principal_frame, principal_frames
 from ._mass import MassProperties, mass_properties, shared_mass_properties, third_moments
 
@@ -31,4 +37,5 @@ __all__ = [
     "descriptors",
     "radial_properties",
     "TABLE_KEYS",
+    "BASIC_DESCRIPTORS",
 ]

@@ -17,8 +17,12 @@ All definitions are those of docs/architecture.md, "Definitions":
 
 :func:`radial_properties` computes the same descriptors for radial meshes (vertex
 ``r_i d_i`` for each direction ``d_i`` of a direction set, on its triangulation), all grains at
-once: ``V = sum_faces r_a r_b r_c det(d_a, d_b, d_c) / 6``, area from the cross products, inertia
-with :func:`~grainshape.geometry.shared_mass_properties`.
+once, as polynomials in the radii with coefficients fixed per face
+(:mod:`grainshape.geometry._radial`); it can compute a subset (``descriptors=``), e.g. the cheap
+:data:`BASIC_DESCRIPTORS` that need neither principal frames nor convex hulls.
+
+Descriptors that were not asked for are NaN in the :class:`ShapeDescriptors` arrays and absent
+from :meth:`ShapeDescriptors.table` (whose keys are :attr:`ShapeDescriptors.computed`).
 """
 
 from __future__ import annotations
@@ -33,14 +37,26 @@ from ..mesh import TriangleMesh
 from ._frame import Frame, _flat_frames, _principal_axes
 from ._mass import _as_mesh_list, _chunks, _flat_batch, _flat_mass, _shared_mass
 
-__all__ = ["ShapeDescriptors", "descriptors", "radial_properties", "TABLE_KEYS"]
+__all__ = ["ShapeDescriptors", "descriptors", "radial_properties", "TABLE_KEYS",
+           "BASIC_DESCRIPTORS"]
 
 #: Keys of :meth:`ShapeDescriptors.table`, in order.
 TABLE_KEYS = ("volume", "area", "mean_radius", "equivalent_diameter", "elongation", "flatness",
               "sphericity", "convexity", "L", "I", "S")
 
-#: Grains x max(faces, directions) handled at once by :func:`radial_properties`.
-_RADIAL_CHUNK = 1 << 18
+#: The descriptors of radial meshes computable without principal frames or convex hulls
+#: (``radial_properties(..., descriptors="basic")``).
+BASIC_DESCRIPTORS = ("volume", "area", "mean_radius", "equivalent_diameter", "sphericity")
+
+#: Names accepted by ``radial_properties(descriptors=...)`` besides the :data:`TABLE_KEYS`.
+_GROUPS = {"all": TABLE_KEYS, "basic": BASIC_DESCRIPTORS, "extents": ("L", "I", "S")}
+
+#: Grains x max(faces, directions) handled at once by :func:`radial_properties` (blocks of about
+#: 64 grains x 1000 faces: the (F, g) arrays stay in the CPU caches).
+_RADIAL_CHUNK = 1 << 16
+
+#: Grains per task of the convex hulls in worker processes (``jobs > 1``).
+_HULL_TASK = 256
 
 _SCALARS = ("volume", "area", "equivalent_diameter", "elongation", "flatness", "sphericity",
             "convexity", "mean_radius")
@@ -67,6 +83,9 @@ class ShapeDescriptors:
         ``V / V_hull``.
     mean_radius : (G,) float64 array
         Solid-angle mean of the radial distance from the centroid; NaN when not known.
+    computed : tuple of str
+        The keys of :data:`TABLE_KEYS` that were computed, in that order (default: all). The
+        others are NaN (columns of ``extents`` for L, I, S) and absent from :meth:`table`.
     """
 
     volume: np.ndarray
@@ -78,6 +97,7 @@ class ShapeDescriptors:
     sphericity: np.ndarray
     convexity: np.ndarray
     mean_radius: np.ndarray
+    computed: tuple = TABLE_KEYS
 
     def __post_init__(self):
         n = np.shape(self.volume)[0] if np.ndim(self.volume) == 1 else -1
@@ -90,17 +110,23 @@ class ShapeDescriptors:
                                      f"{n}, got {value.shape}")
             value.setflags(write=False)
             object.__setattr__(self, name, value)
+        computed = (self.computed,) if isinstance(self.computed, str) else tuple(self.computed)
+        unknown = [key for key in computed if key not in TABLE_KEYS]
+        if unknown:
+            raise ParameterError(f"`computed` must hold keys of TABLE_KEYS {TABLE_KEYS}, got "
+                                 f"{unknown[0]!r}")
+        object.__setattr__(self, "computed", tuple(k for k in TABLE_KEYS if k in computed))
 
     def __len__(self) -> int:
         return len(self.volume)
 
     def table(self) -> dict[str, np.ndarray]:
-        """Descriptors as ``{name: (G,) array}`` with the keys of :data:`TABLE_KEYS`:
-        volume, area, mean_radius, equivalent_diameter, elongation, flatness, sphericity,
-        convexity, L, I, S."""
+        """Descriptors as ``{name: (G,) array}``, the keys of :data:`TABLE_KEYS` in that order
+        (volume, area, mean_radius, equivalent_diameter, elongation, flatness, sphericity,
+        convexity, L, I, S), restricted to :attr:`computed`."""
         out = {key: getattr(self, key) for key in TABLE_KEYS[:8]}
         out.update(L=self.extents[:, 0], I=self.extents[:, 1], S=self.extents[:, 2])
-        return out
+        return {key: out[key] for key in self.computed}
 
     def to_dict(self) -> dict[str, list]:
         """JSON-ready ``{name: list}`` of :meth:`table`."""
@@ -123,16 +149,24 @@ def _hull_volumes(points: Iterable[np.ndarray], labels, progress) -> np.ndarray:
     return np.array(out, dtype=np.float64)
 
 
-def _assemble(volume, area, extents, hull_volume, mean_radius) -> ShapeDescriptors:
+def _assemble(volume, area, extents, hull_volume, mean_radius,
+              computed: tuple[str, ...] = TABLE_KEYS) -> ShapeDescriptors:
+    """Derived descriptors from the measured ones; those not in ``computed`` are set to NaN."""
     extents = -np.sort(-np.asarray(extents, dtype=np.float64), axis=1)
     with np.errstate(divide="ignore", invalid="ignore"):
         elongation = extents[:, 1] / extents[:, 0]
         flatness = extents[:, 2] / extents[:, 1]
-    return ShapeDescriptors(
-        volume=volume, area=area, equivalent_diameter=np.cbrt(6.0 * volume / np.pi),
-        extents=extents, elongation=elongation, flatness=flatness,
-        sphericity=np.cbrt(np.pi) * np.cbrt(6.0 * volume) ** 2 / area,
-        convexity=volume / hull_volume, mean_radius=mean_radius)
+        values = dict(
+            volume=volume, area=area, equivalent_diameter=np.cbrt(6.0 * volume / np.pi),
+            extents=extents, elongation=elongation, flatness=flatness,
+            sphericity=np.cbrt(np.pi) * np.cbrt(6.0 * volume) ** 2 / area,
+            convexity=volume / hull_volume, mean_radius=mean_radius)
+    if computed != TABLE_KEYS:
+        for key in _SCALARS:
+            if key not in computed:
+                values[key] = np.full(len(volume), np.nan)
+        values["extents"] = np.where([k in computed for k in ("L", "I", "S")], extents, np.nan)
+    return ShapeDescriptors(**values, computed=computed)
 
 
 def _mean_radius_array(mean_radius, n: int) -> np.ndarray:
@@ -211,34 +245,7 @@ def _direction_arrays(directions, m: int):
     return d, f.astype(np.int64), w
 
 
-def radial_properties(radii: np.ndarray, directions, *,
-                      progress: Callable[[Iterable], Iterable] | None = None
-                      ) -> ShapeDescriptors:
-    """Shape descriptors of radial meshes, all grains at once.
-
-    Grain ``g`` is the mesh with vertices ``radii[g, i] * directions.directions[i]`` on the
-    triangulation ``directions.faces``. Volume ``sum_faces r_a r_b r_c det(d_a, d_b, d_c) / 6``
-    and area (cross products) are batched polynomial formulas; extents come from the principal
-    frame of each radial mesh (inertia by :func:`shared_mass_properties`); convexity from the
-    convex hull of the vertices (per grain); mean radius ``sum_i w_i r_i / sum_i w_i``, i.e.
-    ``(1 / 4 pi) sum_i w_i r_i`` for solid-angle weights summing to ``4 pi``. Definitions:
-    docs/architecture.md, "Definitions".
-
-    Parameters
-    ----------
-    radii : (G, M) float array
-        Positive radial distances (one row per grain; a (M,) array is one grain).
-    directions : DirectionSet
-        Any object with ``directions (M, 3)`` unit vectors, ``faces (F, 3)`` outward
-        triangulation and ``weights (M,)`` solid angles.
-    progress : callable, optional
-        Wrapper of the per-grain convex-hull loop (e.g. tqdm).
-
-    Returns
-    -------
-    ShapeDescriptors
-        One entry per grain.
-    """
+def _check_radii(radii) -> np.ndarray:
     r = np.asarray(radii, dtype=np.float64)
     if r.ndim == 1:
         r = r[None]
@@ -250,12 +257,171 @@ def radial_properties(radii: np.ndarray, directions, *,
         raise ParameterError(
             f"`radii` must be finite and positive, got {np.count_nonzero(~finite)} non-finite "
             f"and {np.count_nonzero(finite & (r <= 0))} non-positive values")
+    return r
+
+
+def _selection(names) -> tuple[str, ...]:
+    """Checked ``descriptors=`` argument -> the requested keys of TABLE_KEYS, in that order."""
+    items = (names,) if isinstance(names, str) else names
+    try:
+        items = list(items)
+    except TypeError:
+        raise ParameterError(f"`descriptors` must be a name or a sequence of names, got "
+                             f"{type(names).__name__}") from None
+    allowed = tuple(_GROUPS) + TABLE_KEYS
+    chosen: set[str] = set()
+    for item in items:
+        if not isinstance(item, str) or item not in allowed:
+            raise ParameterError(f"`descriptors` names must be among {', '.join(allowed)}; "
+                                 f"got {item!r}")
+        chosen.update(_GROUPS.get(item, (item,)))
+    if not chosen:
+        raise ParameterError("`descriptors` must name at least one descriptor, got an empty "
+                             "sequence")
+    return tuple(key for key in TABLE_KEYS if key in chosen)
+
+
+def _check_jobs(jobs) -> int:
+    if isinstance(jobs, bool) or not isinstance(jobs, (int, np.integer)) or jobs < 1:
+        raise ParameterError(f"`jobs` must be an integer >= 1, got {jobs!r}")
+    return int(jobs)
+
+
+def radial_properties(radii: np.ndarray, directions, *, descriptors="all", jobs: int = 1,
+                      progress: Callable[[Iterable], Iterable] | None = None
+                      ) -> ShapeDescriptors:
+    """Shape descriptors of radial meshes, all grains at once.
+
+    Grain ``g`` is the mesh with vertices ``radii[g, i] * directions.directions[i]`` on the
+    triangulation ``directions.faces``. Volume ``sum_faces r_a r_b r_c det(d_a, d_b, d_c) / 6``,
+    area (norms of ``r_b r_c (d_b x d_c) + r_c r_a (d_c x d_a) + r_a r_b (d_a x d_b)``) and the
+    volume moments are polynomials in the radii with coefficients fixed per face, evaluated for
+    blocks of grains in a few array passes; extents come from the principal frame of each radial
+    mesh (batched ``eigh``); convexity is exactly 1 for a grain without reflex edge (its hull is
+    the radial mesh itself), from the Qhull convex hull of its vertices otherwise; mean radius
+    ``sum_i w_i r_i / sum_i w_i``, i.e. ``(1 / 4 pi) sum_i w_i r_i`` for solid-angle weights
+    summing to ``4 pi``. Details: :mod:`grainshape.geometry._radial`; definitions:
+    docs/architecture.md, "Definitions". Memory: blocks of about ``2**16 / F`` grains, so the
+    working arrays stay within a few MB whatever ``G`` (plus the ``(G,)`` results).
+
+    Parameters
+    ----------
+    radii : (G, M) float array
+        Positive radial distances (one row per grain; a (M,) array is one grain).
+    directions : DirectionSet
+        Any object with ``directions (M, 3)`` unit vectors, ``faces (F, 3)`` outward
+        triangulation and ``weights (M,)`` solid angles.
+    descriptors : str or sequence of str, optional
+        What to compute: keys of :data:`TABLE_KEYS`, ``"extents"`` (L, I, S), ``"basic"``
+        (:data:`BASIC_DESCRIPTORS`: volume, area, mean_radius, equivalent_diameter, sphericity;
+        no frames, no hulls) or ``"all"`` (default). Cost, from cheap to dear: mean_radius;
+        volume, equivalent_diameter; area, sphericity; L, I, S, elongation, flatness
+        (moments and frames); convexity (hulls of the non-convex grains).
+    jobs : int, optional
+        Worker processes for the convex hulls (:func:`grainshape.parallel.map_grains`);
+        the results do not depend on it. Worth it for thousands of non-convex grains.
+    progress : callable, optional
+        Wrapper of the convex-hull loop (e.g. tqdm): it yields once per grain that needs a hull
+        with ``jobs=1``, once per task of ``_HULL_TASK`` grains with ``jobs > 1``.
+
+    Returns
+    -------
+    ShapeDescriptors
+        One entry per grain; ``computed`` lists the descriptors asked for, the others are NaN
+        and absent from ``table()``.
+
+    Raises
+    ------
+    ParameterError
+        Bad ``radii``, ``directions``, ``descriptors`` or ``jobs``.
+    MeshQualityError
+        A radial mesh has a non-positive volume (inward or folded triangulation), or Qhull
+        cannot build a hull.
+    """
+    from . import _radial
+
+    r = _check_radii(radii)
+    d, f, w = _direction_arrays(directions, r.shape[1])
+    chosen = _selection(descriptors)
+    jobs = _check_jobs(jobs)
+    want = set(chosen)
+    need_extents = bool(want & {"elongation", "flatness", "L", "I", "S"})
+    need_hull = "convexity" in want
+    need_volume = need_extents or need_hull or bool(
+        want & {"volume", "equivalent_diameter", "sphericity"})
+    need_area = bool(want & {"area", "sphericity"})
+    n = len(r)
+    top = _radial.topology(d, f)
+    nan = np.full(n, np.nan)
+    volume, area = nan.copy(), nan.copy()
+    extents = np.full((n, 3), np.nan)
+    convex = np.zeros(n, dtype=bool)
+    if need_volume or need_area or need_extents or need_hull:
+        for sl in _chunks(n, max(1, _RADIAL_CHUNK // max(len(f), r.shape[1]))):
+            rt = np.ascontiguousarray(r[sl].T)
+            part = _radial.measure_chunk(top, rt, volume=need_volume, area=need_area,
+                                         extents=need_extents, convex=need_hull)
+            if need_volume:
+                volume[sl] = part.volume
+                _check_volume(part.volume, part.area, sl.start)
+            if need_area:
+                area[sl] = part.area
+            if need_extents:
+                extents[sl] = part.extents
+            if part.convex is not None:
+                convex[sl] = part.convex
+    hull = nan.copy()
+    if need_hull:
+        hull[convex] = volume[convex]
+        todo = np.flatnonzero(~convex)
+        if len(todo):
+            hull[todo] = _hull_volumes_of(r, d, todo, jobs, progress)
+    mean_radius = r @ w / w.sum() if "mean_radius" in want else nan
+    return _assemble(volume, area, extents, hull, mean_radius, chosen)
+
+
+def _check_volume(volume: np.ndarray, area: np.ndarray | None, first: int) -> None:
+    bad = ~(volume > (0.0 if area is None else 1e-12 * area ** 1.5))
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        size = "" if area is None else f" for area {area[i]:.6g}"
+        raise MeshQualityError(
+            None, f"grain #{first + i} has a non-positive or negligible volume "
+                  f"{volume[i]:.6g}{size} (open, inward-oriented or flat surface)")
+
+
+def _hull_volumes_of(r: np.ndarray, d: np.ndarray, todo: np.ndarray, jobs: int,
+                     progress) -> np.ndarray:
+    """Qhull volumes of the radial meshes ``todo`` (indices), point arrays built lazily."""
+    from . import _radial
+
+    if jobs == 1 or len(todo) <= _HULL_TASK:
+        items = ((int(i), r[i, :, None] * d) for i in todo)
+        loop = progress(items) if progress is not None else items
+        return np.array([_radial._one_hull_volume(item) for item in loop], dtype=np.float64)
+    from functools import partial
+
+    from ..parallel import map_grains
+
+    tasks = [(todo[a:a + _HULL_TASK], r[todo[a:a + _HULL_TASK]])
+             for a in range(0, len(todo), _HULL_TASK)]
+    parts = map_grains(partial(_radial.hull_task, d), tasks, jobs=jobs, chunksize=1,
+                       progress=progress)
+    return np.concatenate(parts)
+
+
+def _radial_properties_reference(radii: np.ndarray, directions, *,
+                                 progress: Callable[[Iterable], Iterable] | None = None
+                                 ) -> ShapeDescriptors:
+    """The first implementation of :func:`radial_properties` (all descriptors; tetrahedron sums
+    about the vertex mean, frames from the inertia, one scipy ConvexHull per grain with its
+    default options). Kept as the reference of the tests and benchmarks; not public."""
+    r = _check_radii(radii)
     d, f, w = _direction_arrays(directions, r.shape[1])
     n = len(r)
     det = np.einsum("fi,fi->f", d[f[:, 0]], np.cross(d[f[:, 1]], d[f[:, 2]]))
     volume, area, extents = np.empty(n), np.empty(n), np.empty((n, 3))
-    # Chunks of grains bound the memory: (g, M, 3) vertices and (g, F) products at a time.
-    for sl in _chunks(n, max(1, _RADIAL_CHUNK // max(len(f), r.shape[1]))):
+    for sl in _chunks(n, max(1, (1 << 18) // max(len(f), r.shape[1]))):
         vertices = r[sl, :, None] * d[None]                                   # (g, M, 3)
         mass = _shared_mass(vertices, f, first=sl.start)
         volume[sl] = (r[sl, f[:, 0]] * r[sl, f[:, 1]] * r[sl, f[:, 2]]) @ det / 6.0
