@@ -12,7 +12,7 @@ from ..errors import ParameterError
 from ..mesh import TriangleMesh
 
 __all__ = ["as_mesh_list", "file_stems", "grid_positions", "volume_area_centroid",
-           "check_max_vertices", "si_scale"]
+           "check_max_vertices", "si_scale", "default_grid"]
 
 #: Factor from a length unit to metres.
 _TO_METRES = {"m": 1.0, "dm": 0.1, "cm": 0.01, "mm": 0.001, "um": 1e-6, "µm": 1e-6}
@@ -118,6 +118,12 @@ def volume_area_centroid(vertices: np.ndarray, faces: np.ndarray) -> tuple[float
     return float(volume), float(area), centroid
 
 
+def default_grid(n: int) -> tuple[int, int, int]:
+    """Square footprint ``nx = ny = ceil(n ** (1/3))`` and as many layers as ``n`` needs."""
+    side = max(1, math.ceil(round(n ** (1.0 / 3.0), 9)))
+    return side, side, max(1, math.ceil(n / side**2))
+
+
 def grid_positions(n: int, spacing: float, *, grid: tuple[int, int, int] | None = None,
                    origin=(0.0, 0.0, 0.0)) -> np.ndarray:
     """Centres of ``n`` cells of a regular 3D grid, filled x first, then y, then z (layers).
@@ -139,8 +145,7 @@ def grid_positions(n: int, spacing: float, *, grid: tuple[int, int, int] | None 
     (n, 3) float64 array
     """
     if grid is None:
-        side = max(1, math.ceil(round(n ** (1.0 / 3.0), 9)))
-        grid = (side, side, max(1, math.ceil(n / side**2)))
+        grid = default_grid(n)
     nx, ny, nz = (int(g) for g in grid)
     if min(nx, ny, nz) < 1 or nx * ny * nz < n:
         raise ParameterError(

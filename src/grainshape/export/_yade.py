@@ -30,7 +30,13 @@ from .._files import atomic_write
 from .._version import __version__
 from ..errors import GrainReadError, OutputError, ParameterError
 from ..mesh import TriangleMesh
-from ._common import as_mesh_list, grid_positions, si_scale, volume_area_centroid
+from ._common import (
+    as_mesh_list,
+    default_grid,
+    grid_positions,
+    si_scale,
+    volume_area_centroid,
+)
 from ._polyhedra import prepare_polyhedra
 from ._tables import write_properties_csv
 
@@ -109,8 +115,7 @@ def layout_grains(meshes: Sequence[TriangleMesh], *, spacing: float | None = Non
     placed = [m.transformed(r, p - c @ r.T)
               for m, r, p, c in zip(meshes, rotations, positions, centroids, strict=True)]
     if grid is None:
-        side = max(1, math.ceil(round(len(meshes) ** (1.0 / 3.0), 9)))
-        grid = (side, side, max(1, math.ceil(len(meshes) / side**2)))
+        grid = default_grid(len(meshes))
     lower = np.asarray(origin, dtype=np.float64).copy()
     return placed, {
         "spacing": float(spacing), "grid": tuple(int(g) for g in grid), "positions": positions,
