@@ -233,3 +233,17 @@ def test_flat_points_have_no_hull():
                         np.array([[0, 1, 2], [1, 3, 2]]), name="sheet")
     with pytest.raises(MeshQualityError, match="sheet: has no 3D convex hull"):
         convex_hull(flat)
+
+
+def test_auto_without_fast_simplification_falls_back_and_says_so(stones5, monkeypatch):
+    import sys
+
+    monkeypatch.setitem(sys.modules, "fast_simplification", None)  # import fails
+    grains, report = reduce_meshes(stones5, 24)
+    assert set(report.method) <= {"clustering", "hull"}
+    for g, method in zip(grains, report.method, strict=True):
+        assert len(g.vertices) <= 24
+        assert g.to_trimesh().is_watertight
+        assert f"({method}" in g.notes[-1]
+    with pytest.raises(ParameterError, match="needs the package fast-simplification"):
+        reduce_vertices(stones5[0], 24, method="quadric")

@@ -24,8 +24,9 @@ Methods of :func:`reduce_vertices`
     about 20-40 vertices, where ``"hull"`` or ``"quadric"`` are the choices.
 ``"auto"``
     ``"hull"`` when the mesh is convex (volume equal to its hull volume within 1e-9), else
-    ``"quadric"`` when ``fast-simplification`` is installed, else ``"clustering"`` (the method used
-    is recorded in the mesh notes and in the report).
+    ``"quadric"`` when ``fast-simplification`` is installed, else ``"clustering"``, and
+    ``"hull"`` when clustering finds no closed surface. The method used is recorded in the mesh
+    notes and in the report.
 """
 
 from __future__ import annotations
@@ -226,19 +227,21 @@ def _cluster(mesh: TriangleMesh, max_vertices: int) -> tuple[np.ndarray, np.ndar
             if best is not None:
                 break
             continue
-        if len(cv) >= 4 and _is_closed(cf, len(cv)) and (best is None or len(cv) >= len(best[0])):
+        if (len(cv) >= 4 and _is_closed(cf, len(cv)) and volume_area_centroid(cv, cf)[0] > 0
+                and (best is None or len(cv) >= len(best[0]))):
             best = (cv, cf)
     if best is None:
         raise MeshQualityError(
             _label(mesh), f"vertex clustering cannot keep a closed surface with at most "
-                          f"{max_vertices} vertices; use method='hull' or 'quadric'")
+                          f"{max_vertices} vertices; use method='hull' (convex) or 'quadric' "
+                          "(pip install fast-simplification)")
     return best
 
 
 def _quadric(mesh: TriangleMesh, max_vertices: int) -> tuple[np.ndarray, np.ndarray]:
     try:
         import fast_simplification
-    except ImportError as exc:  # pragma: no cover - depends on the installation
+    except ImportError as exc:
         raise ParameterError(
             "`method='quadric'` needs the package fast-simplification "
             "(pip install fast-simplification); use method='clustering' or 'hull'") from exc
@@ -278,8 +281,10 @@ def _resolve_method(mesh: TriangleMesh, method: str) -> str:
 
 
 def _reduce(mesh: TriangleMesh, max_vertices: int, method: str) -> tuple[TriangleMesh, str]:
+    auto = method == "auto"
     method = _resolve_method(mesh, method)
     n0 = len(mesh.vertices)
+    extra = ""
     if method == "hull":
         v, f = _greedy_hull(mesh.vertices, max_vertices, _label(mesh))
     elif n0 <= max_vertices:
@@ -287,8 +292,15 @@ def _reduce(mesh: TriangleMesh, max_vertices: int, method: str) -> tuple[Triangl
     elif method == "quadric":
         v, f = _quadric(mesh, max_vertices)
     else:
-        v, f = _cluster(mesh, max_vertices)
-    note = f"vertices reduced ({method}): {n0} -> {len(v)} (max {max_vertices})"
+        try:
+            v, f = _cluster(mesh, max_vertices)
+        except MeshQualityError:
+            if not auto:
+                raise
+            # "auto" without fast-simplification: a convex result rather than none (reported).
+            method, extra = "hull", ", clustering found no closed surface"
+            v, f = _greedy_hull(mesh.vertices, max_vertices, _label(mesh))
+    note = f"vertices reduced ({method}{extra}): {n0} -> {len(v)} (max {max_vertices})"
     return mesh.with_(vertices=v, faces=f, notes=mesh.notes + (note,)), method
 
 
