@@ -429,10 +429,10 @@ write_result(summary(time.time() - start))
 
 def write_yade_script(path: str | os.PathLike, polyhedra_file: str | os.PathLike, *,
                       result_file: str | None = "yade_result.json", scale: float = 1.0,
-                      n_steps: int = 5000, dt: float | None = None, dt_safety: float = 0.1,
+                      n_steps: int = 3000, dt: float | None = None, dt_safety: float = 0.2,
                       density: float = 2650.0,
                       young: float = 1e8, poisson: float = 0.3, friction_deg: float = 30.0,
-                      damping: float = 0.3, gravity: float = 9.81, box_margin: float = 0.25,
+                      damping: float = 0.4, gravity: float = 9.81, box_margin: float = 0.25,
                       record_every: int = 100) -> Path:
     """Write a YADE script that drops the polyhedra of ``polyhedra_file`` into a box.
 
@@ -462,7 +462,8 @@ def write_yade_script(path: str | os.PathLike, polyhedra_file: str | os.PathLike
         the critical step computed by the script for the lightest grain (``kn = young / 2``,
         ``L = V^(1/3)``; the volumetric law's force is ``kn`` times the overlap volume).
     dt_safety : float
-        Fraction of the critical step estimate used when ``dt`` is None.
+        Fraction of the critical step estimate used when ``dt`` is None (0.2: stable in the
+        deposition test and benchmark, docs/dem.md).
     density, young, poisson, friction_deg, damping, gravity : float
         Material (kg/m^3, N/m^3, -, degrees), numerical damping, gravity (m/s^2).
     box_margin : float
