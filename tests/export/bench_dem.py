@@ -52,6 +52,24 @@ def accuracy(stones, counts):
               f"{ds.mean():+14.3f}")
 
 
+def quadric_accuracy(stones, counts):
+    try:
+        import fast_simplification  # noqa: F401
+    except ImportError:
+        print("\nfast-simplification not installed: no quadric (non-convex) table")
+        return
+    from grainshape.export import reduce_meshes
+
+    print(f"\nnon-convex reduction (quadric), {len(stones)} stones, mean (worst)")
+    print(f"{'vertices':>8} {'dV/V stone':>18} {'deviation/R_eq':>18} {'closed':>8}")
+    for n in counts:
+        out, rep = reduce_meshes(stones, n, method="quadric")
+        dv, dev = rep.relative_volume_change, rep.max_deviation
+        closed = sum(m.to_trimesh().is_watertight for m in out)
+        print(f"{n:>8} {dv.mean():+8.2%} ({dv[np.argmax(np.abs(dv))]:+7.2%}) "
+              f"{dev.mean():8.3f} ({dev.max():7.3f}) {closed:>4}/{len(out)}")
+
+
 def yade_timing(stones, counts, steps):
     from grainshape.export import write_yade, write_yade_script
 
@@ -92,6 +110,7 @@ def main(argv=None) -> int:
 
     stones = load()
     accuracy(stones, sorted({8, 16, 32, 64, 128, *args.counts}))
+    quadric_accuracy(stones, [16, 32, 64])
     if not args.no_yade:
         if shutil.which("yade") is None:
             print("yade is not on PATH: no timings")
