@@ -212,3 +212,34 @@ def test_generate_same_grains_for_any_number_of_jobs(study, tmp_path):
     a, b = _csv(serial / "properties.csv"), _csv(pooled / "properties.csv")
     assert len(a) == 2500 and a == b
     assert len({r["name"] for r in a}) == 2500
+
+
+def test_analyze_point_clouds(tmp_path, capsys):
+    """Raw scans without faces (x y z text) go through the star-shaped surface reconstruction."""
+    from grainshape.datasets import stones
+
+    folder = tmp_path / "clouds"
+    folder.mkdir()
+    rng = np.random.default_rng(3)
+    kept = 0
+    for mesh in stones()[:12]:
+        if kept == 4:
+            break
+        points = mesh.vertices[rng.permutation(len(mesh.vertices))]
+        np.savetxt(folder / f"{mesh.name}.xyz", points, header="x y z", comments="")
+        kept += 1
+    out = tmp_path / "out"
+    code = main(["analyze", str(folder), "--output", str(out), "--directions", "100",
+                 "--unit", "cm"])
+    captured = capsys.readouterr()
+    rows = _csv(out / "properties.csv")
+    # every cloud either became a grain or was reported with its reason
+    assert len(rows) + captured.err.count(".xyz:") == 4
+    assert len(rows) >= 3 and code in (0, 1)
+    exact = {m.name: m for m in stones()[:12]}
+    from grainshape.geometry import mass_properties
+
+    for r in rows:
+        # the surface through the measured points loses little volume against the scanned mesh
+        v_mesh = float(mass_properties(exact[r["name"]]).volume[0])
+        assert float(r["volume"]) == pytest.approx(v_mesh, rel=0.05)
