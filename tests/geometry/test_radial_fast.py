@@ -153,7 +153,8 @@ def test_selection(stone_radii):
     np.testing.assert_array_equal(only_l.extents[:, 0], full.extents[:, 0])
     assert np.isnan(only_l.extents[:, 1:]).all()
     conv = radial_properties(radii[:3], ds, descriptors=["convexity"])
-    np.testing.assert_array_equal(conv.table()["convexity"], full.convexity[:3])
+    # another number of grains, other BLAS blocks: equal to round-off
+    np.testing.assert_allclose(conv.table()["convexity"], full.convexity[:3], rtol=1e-14)
     assert radial_properties(radii, ds, descriptors=["all"]).computed == TABLE_KEYS
 
 

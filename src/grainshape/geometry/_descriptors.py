@@ -357,10 +357,14 @@ def radial_properties(radii: np.ndarray, directions, *, descriptors="all", jobs:
     extents = np.full((n, 3), np.nan)
     convex = np.zeros(n, dtype=bool)
     if need_volume or need_area or need_extents or need_hull:
-        for sl in _chunks(n, max(1, _RADIAL_CHUNK // max(len(f), r.shape[1]))):
+        size = min(n, max(1, _RADIAL_CHUNK // max(len(f), r.shape[1])))
+        kernels = {size: _radial.Kernel(top, size)}
+        for sl in _chunks(n, size):
             rt = np.ascontiguousarray(r[sl].T)
-            part = _radial.measure_chunk(top, rt, volume=need_volume, area=need_area,
-                                         extents=need_extents, convex=need_hull)
+            g = sl.stop - sl.start
+            kernel = kernels.get(g) or kernels.setdefault(g, _radial.Kernel(top, g))
+            part = kernel.measure(rt, volume=need_volume, area=need_area,
+                                  extents=need_extents, convex=need_hull)
             if need_volume:
                 volume[sl] = part.volume
                 _check_volume(part.volume, part.area, sl.start)
@@ -375,7 +379,7 @@ def radial_properties(radii: np.ndarray, directions, *, descriptors="all", jobs:
         hull[convex] = volume[convex]
         todo = np.flatnonzero(~convex)
         if len(todo):
-            hull[todo] = _hull_volumes_of(r, d, todo, jobs, progress)
+            hull[todo] = _hull_volumes_of(r, top, todo, jobs, progress)
     mean_radius = r @ w / w.sum() if "mean_radius" in want else nan
     return _assemble(volume, area, extents, hull, mean_radius, chosen)
 
@@ -390,13 +394,13 @@ def _check_volume(volume: np.ndarray, area: np.ndarray | None, first: int) -> No
                   f"{volume[i]:.6g}{size} (open, inward-oriented or flat surface)")
 
 
-def _hull_volumes_of(r: np.ndarray, d: np.ndarray, todo: np.ndarray, jobs: int,
+def _hull_volumes_of(r: np.ndarray, top, todo: np.ndarray, jobs: int,
                      progress) -> np.ndarray:
-    """Qhull volumes of the radial meshes ``todo`` (indices), point arrays built lazily."""
+    """Qhull volumes of the radial meshes ``todo`` (indices), their points built lazily."""
     from . import _radial
 
     if jobs == 1 or len(todo) <= _HULL_TASK:
-        items = ((int(i), r[i, :, None] * d) for i in todo)
+        items = _hull_items_lazy(r, top, todo)
         loop = progress(items) if progress is not None else items
         return np.array([_radial._one_hull_volume(item) for item in loop], dtype=np.float64)
     from functools import partial
@@ -405,9 +409,17 @@ def _hull_volumes_of(r: np.ndarray, d: np.ndarray, todo: np.ndarray, jobs: int,
 
     tasks = [(todo[a:a + _HULL_TASK], r[todo[a:a + _HULL_TASK]])
              for a in range(0, len(todo), _HULL_TASK)]
-    parts = map_grains(partial(_radial.hull_task, d), tasks, jobs=jobs, chunksize=1,
+    parts = map_grains(partial(_radial.hull_task, top.directions), tasks, jobs=jobs, chunksize=1,
                        progress=progress)
     return np.concatenate(parts)
+
+
+def _hull_items_lazy(r: np.ndarray, top, todo: np.ndarray):
+    from . import _radial
+
+    for a in range(0, len(todo), _HULL_TASK):
+        idx = todo[a:a + _HULL_TASK]
+        yield from _radial.hull_items(top.directions, idx, r[idx])
 
 
 def _radial_properties_reference(radii: np.ndarray, directions, *,

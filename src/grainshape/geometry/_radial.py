@@ -25,6 +25,7 @@ and the per-grain work is a few array passes over ``(F, g)`` blocks of grains (`
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -108,7 +109,21 @@ def _edges(faces: np.ndarray, m: int) -> tuple[np.ndarray, bool]:
 
 
 def topology(directions: np.ndarray, faces: np.ndarray) -> Topology:
-    """Coefficients of :class:`Topology` for checked ``directions (M, 3)``, ``faces (F, 3)``."""
+    """Coefficients of :class:`Topology` for checked ``directions (M, 3)``, ``faces (F, 3)``
+    (the last few direction sets are kept: building one takes about 0.1 s)."""
+    d = np.ascontiguousarray(directions, dtype=np.float64)
+    f = np.ascontiguousarray(faces, dtype=np.int64)
+    return _topology(d.tobytes(), d.shape, f.tobytes(), f.shape)
+
+
+@functools.lru_cache(maxsize=4)
+def _topology(d_bytes: bytes, d_shape, f_bytes: bytes, f_shape) -> Topology:
+    directions = np.frombuffer(d_bytes, dtype=np.float64).reshape(d_shape)
+    faces = np.frombuffer(f_bytes, dtype=np.int64).reshape(f_shape)
+    return _build_topology(directions, faces)
+
+
+def _build_topology(directions: np.ndarray, faces: np.ndarray) -> Topology:
     d = directions
     da, db, dc = d[faces[:, 0]], d[faces[:, 1]], d[faces[:, 2]]
     c_bc, c_ca, c_ab = np.cross(db, dc), np.cross(dc, da), np.cross(da, db)
@@ -148,87 +163,137 @@ class ChunkResult:
     convex: np.ndarray | None = None
 
 
-def measure_chunk(top: Topology, rt: np.ndarray, *, volume: bool, area: bool, extents: bool,
-                  convex: bool) -> ChunkResult:
-    """Descriptors of the ``g`` grains of one chunk.
+class Kernel:
+    """The chunk computations for blocks of ``g`` grains, with work arrays allocated once.
 
-    Parameters
-    ----------
-    top : Topology
-    rt : (M, g) float64 array
-        Radii, direction-major (the transpose of the usual ``(g, M)``), C-contiguous.
-    volume, area, extents, convex : bool
-        What to compute; ``extents`` needs the volume, which is then computed as well.
-
-    Returns
-    -------
-    ChunkResult
-        ``volume (g,)``, ``area (g,)``, ``extents (g, 3)`` (unsorted, along the principal
-        axes), ``convex (g,)`` bool (no reflex edge, only when ``top.tiling``).
+    Every temporary of a chunk is written into these buffers (``out=``): fresh arrays of
+    this size (hundreds of kB) would each cost page faults, which took more time than the
+    arithmetic. ``F`` faces: about ``(14 F + 3 M) g`` floats in all.
     """
-    out = ChunkResult()
-    f = top.faces
-    ra, rb, rc = rt[f[:, 0]], rt[f[:, 1]], rt[f[:, 2]]               # (F, g) each
-    products = np.empty((len(f), 3, rt.shape[1]))
-    np.multiply(rb, rc, out=products[:, 0])
-    np.multiply(rc, ra, out=products[:, 1])
-    np.multiply(ra, rb, out=products[:, 2])
-    if volume or extents:
-        j = products[:, 2] * rc
-        j *= top.det[:, None]                                        # J_f (F, g)
-        out.volume = j.sum(axis=0) / 6.0
-    if area:
-        n = np.matmul(top.cross, products)                           # (F, 3, g) doubled normals
-        n *= n
-        norm = n.sum(axis=1)
-        np.sqrt(norm, out=norm)
-        out.area = norm.sum(axis=0) / 2.0
-    if extents:
-        out.extents = _extents(top, rt, j, (ra, rb, rc), products, out.volume)
-    if convex and top.tiling:
-        out.convex = _no_reflex_edge(top, rt)
-    return out
+
+    def __init__(self, top: Topology, g: int):
+        self.top = top
+        self.g = g
+        nf, ne, m = len(top.faces), len(top.edges), len(top.directions)
+        self._face = np.empty((5, nf, g))           # r_a, r_b, r_c, J, scratch
+        self._products = np.empty((nf, 3, g))       # r_b r_c, r_c r_a, r_a r_b
+        self._normals = np.empty((nf, 3, g))
+        self._jr = None                             # (3, F, g), on first use (extents)
+        self._proj = None                           # (g, 3, M)
+        self._sizes = (nf, ne, m)
+        self._ones = np.ones(nf)
+
+    def measure(self, rt: np.ndarray, *, volume: bool, area: bool, extents: bool,
+                convex: bool) -> ChunkResult:
+        """Descriptors of the ``g`` grains of one chunk.
+
+        Parameters
+        ----------
+        rt : (M, g) float64 array
+            Radii, direction-major (the transpose of the usual ``(g, M)``), C-contiguous.
+        volume, area, extents, convex : bool
+            What to compute; ``extents`` needs the volume, which is then computed as well.
+
+        Returns
+        -------
+        ChunkResult
+            ``volume (g,)``, ``area (g,)``, ``extents (g, 3)`` (unsorted, along the principal
+            axes), ``convex (g,)`` bool (no reflex edge; only when ``top.tiling``).
+        """
+        top = self.top
+        out = ChunkResult()
+        f = top.faces
+        ra, rb, rc, j, _ = self._face
+        np.take(rt, f[:, 0], axis=0, out=ra, mode="clip")
+        np.take(rt, f[:, 1], axis=0, out=rb, mode="clip")
+        np.take(rt, f[:, 2], axis=0, out=rc, mode="clip")
+        pr = self._products
+        np.multiply(ra, rb, out=pr[:, 2])
+        if area or extents:
+            np.multiply(rb, rc, out=pr[:, 0])
+            np.multiply(rc, ra, out=pr[:, 1])
+        if volume or extents:
+            np.multiply(pr[:, 2], rc, out=j)                         # r_a r_b r_c (F, g)
+            out.volume = top.det @ j / 6.0                           # BLAS sums over faces
+            if extents:
+                j *= top.det[:, None]                                # J_f
+        if area:
+            n = np.matmul(top.cross, pr, out=self._normals)          # (F, 3, g) doubled normals
+            norm = np.einsum("fkg,fkg->fg", n, n, out=self._face[4])
+            np.sqrt(norm, out=norm)
+            out.area = self._ones @ norm / 2.0
+        if extents:
+            out.extents = self._extents(rt, out.volume)
+        if convex and top.tiling:
+            out.convex = self._no_reflex_edge(rt)
+        return out
+
+    def _extents(self, rt: np.ndarray, volume: np.ndarray) -> np.ndarray:
+        top = self.top
+        nf, _, m = self._sizes
+        ra, rb, rc, j, t = self._face
+        pr = self._products
+        if self._jr is None:
+            self._jr = np.empty((3, nf, self.g))
+            self._proj = np.empty((self.g, 3, m))
+        jr = self._jr
+        for k, r in enumerate((ra, rb, rc)):
+            np.multiply(j, r, out=jr[k])                             # J r_k
+        m1 = (top.first[0] @ jr[0] + top.first[1] @ jr[1] + top.first[2] @ jr[2]) / 24.0
+        m2 = np.zeros((6, self.g))
+        # J r_a^2, J r_b^2, J r_c^2, J r_a r_b, J r_a r_c, J r_b r_c (order of _PAIRS)
+        for k, (x, y) in enumerate(((jr[0], ra), (jr[1], rb), (jr[2], rc), (j, pr[:, 2]),
+                                    (j, pr[:, 1]), (j, pr[:, 0]))):
+            np.multiply(x, y, out=t)
+            m2 += top.second[k] @ t
+        m2 /= 120.0
+        cov = np.empty((self.g, 3, 3))
+        for col, (p, q) in enumerate(_PAIRS):
+            cov[:, p, q] = cov[:, q, p] = m2[col] - m1[p] * m1[q] / volume
+        _, axes = np.linalg.eigh(cov)                                # columns = axes
+        proj = np.matmul(axes.transpose(0, 2, 1), top.directions.T, out=self._proj)
+        proj *= rt.T[:, None, :]                                     # (g, 3, M): r_i d_i . e_k
+        return proj.max(axis=2) - proj.min(axis=2)
+
+    def _no_reflex_edge(self, rt: np.ndarray) -> np.ndarray:
+        """(g,) True for the grains none of whose edges is reflex.
+
+        The mesh is then convex: with no reflex edge the Gauss image of every vertex is a
+        spherical polygon turning one way, the Gauss images of all faces, edges and vertices
+        cover the sphere (every direction is the outward normal at a farthest point) with total
+        area ``4 pi`` (Gauss-Bonnet: the angle defects of a sphere add up to ``4 pi``), hence
+        exactly once, so every vertex is locally convex, and a closed, connected, locally convex
+        surface bounds a convex body (Tietze-Nakajima). Edges flat within the rounding bound
+        (:data:`EDGE_TOLERANCE`) count as convex: the hull volume then differs from the mesh
+        volume by round-off.
+
+        Every eighth edge is tested first; only the grains without a reflex edge among them
+        (rare for real grains) are tested on all edges.
+        """
+        top = self.top
+        convex = ~_any_reflex(rt, top.edges[::8], top.edge_det[::8])
+        left = np.flatnonzero(convex)
+        if len(left):
+            convex[left] = ~_any_reflex(np.ascontiguousarray(rt[:, left]), top.edges,
+                                        top.edge_det)
+        return convex
 
 
-def _extents(top: Topology, rt, j, corners, products, volume) -> np.ndarray:
-    jr = [j * r for r in corners]                                    # J r_k (F, g)
-    m1 = sum(top.first[k] @ jr[k] for k in range(3)) / 24.0           # (3, g)
-    terms = [jr[0] * corners[0], jr[1] * corners[1], jr[2] * corners[2],
-             j * products[:, 2], j * products[:, 1], j * products[:, 0]]   # ab, ac (= ca), bc
-    m2 = sum(top.second[k] @ terms[k] for k in range(6)) / 120.0    # (6, g)
-    g = rt.shape[1]
-    cov = np.empty((g, 3, 3))
-    for col, (p, q) in enumerate(_PAIRS):
-        cov[:, p, q] = cov[:, q, p] = m2[col] - m1[p] * m1[q] / volume
-    _, axes = np.linalg.eigh(cov)                                    # columns = axes
-    proj = np.matmul(top.directions, axes)                           # (g, M, 3): d_i . e_k
-    proj *= rt.T[:, :, None]
-    return proj.max(axis=1) - proj.min(axis=1)
-
-
-def _no_reflex_edge(top: Topology, rt: np.ndarray) -> np.ndarray:
-    """(g,) True for the grains none of whose edges is reflex.
-
-    The mesh is then convex: with no reflex edge the Gauss image of every vertex is a
-    spherical polygon turning one way, the Gauss images of all faces, edges and vertices cover
-    the sphere (every direction is the outward normal at a farthest point) with total area
-    ``4 pi`` (Gauss-Bonnet: the angle defects of a sphere add up to ``4 pi``), hence exactly
-    once, so every vertex is locally convex, and a closed, connected, locally convex surface
-    bounds a convex body (Tietze-Nakajima). Edges flat within the rounding bound count as
-    convex: the hull volume then differs from the mesh volume by round-off.
-    """
-    e = top.edges
-    ra, rb, rc, re = rt[e[:, 0]], rt[e[:, 1]], rt[e[:, 2]], rt[e[:, 3]]   # (E, g)
-    k = top.edge_det
+def _any_reflex(rt: np.ndarray, edges: np.ndarray, k: np.ndarray) -> np.ndarray:
+    """(g,) True where some edge ``(a, b, c, e)`` of ``edges (E, 4)`` is reflex, from the
+    expansion ``r_b r_c r_e K0 - r_a r_c r_e K1 + r_a r_b r_e K2 - r_a r_b r_c K3`` of
+    ``det(x_b - x_a, x_c - x_a, x_e - x_a)`` (``k (E, 4)``, see :class:`Topology`)."""
+    ra, rb, rc, re = (np.take(rt, edges[:, col], axis=0, mode="clip") for col in range(4))
     ab = ra * rb
     ce = rc * re
-    t0 = rb * ce
-    t1 = ra * ce
-    t2 = ab * re
-    t3 = ab * rc
+    t0 = rb * ce                                    # r_b r_c r_e
+    t1 = ra * ce                                    # r_a r_c r_e
+    t2 = ab * re                                    # r_a r_b r_e
+    t3 = ab * rc                                    # r_a r_b r_c
     bound = t0 + t1
     bound += t2
     bound += t3                                     # >= sum of |terms| since |K| <= 1
+    bound *= EDGE_TOLERANCE
     orient = t0 * k[:, 0, None]
     t1 *= k[:, 1, None]
     orient -= t1
@@ -236,8 +301,14 @@ def _no_reflex_edge(top: Topology, rt: np.ndarray) -> np.ndarray:
     orient += t2
     t3 *= k[:, 3, None]
     orient -= t3
-    bound *= EDGE_TOLERANCE
-    return ~(orient > bound).any(axis=0)
+    return (orient > bound).any(axis=0)
+
+
+def measure_chunk(top: Topology, rt: np.ndarray, *, volume: bool, area: bool, extents: bool,
+                  convex: bool) -> ChunkResult:
+    """:meth:`Kernel.measure` of one ``(M, g)`` block with a kernel of its own size."""
+    return Kernel(top, rt.shape[1]).measure(rt, volume=volume, area=area, extents=extents,
+                                            convex=convex)
 
 
 def _one_hull_volume(item: tuple[int, np.ndarray]) -> float:
@@ -253,9 +324,15 @@ def _one_hull_volume(item: tuple[int, np.ndarray]) -> float:
                   f"({str(exc).splitlines()[0]})") from exc
 
 
+def hull_items(directions: np.ndarray, indices: np.ndarray, radii: np.ndarray):
+    """Yield ``(grain index, (M, 3) vertices)`` of the radial meshes ``radii (b, M)``."""
+    for i, r in zip(indices, radii, strict=True):
+        yield int(i), r[:, None] * directions
+
+
 def hull_task(directions: np.ndarray, task: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
     """Worker side of the parallel hulls: ``task = (grain indices (b,), radii (b, M))`` ->
-    ``(b,)`` Qhull volumes of the radial meshes on ``directions (M, 3)``."""
+    ``(b,)`` Qhull volumes of those radial meshes on ``directions (M, 3)``."""
     indices, radii = task
-    return np.array([_one_hull_volume((int(i), r[:, None] * directions))
-                     for i, r in zip(indices, radii, strict=True)], dtype=np.float64)
+    return np.array([_one_hull_volume(item) for item in hull_items(directions, indices, radii)],
+                    dtype=np.float64)
