@@ -43,13 +43,16 @@ from ..errors import GrainshapeError, ModelFileError, ParameterError
 from ._copulas import COPULAS
 from ._marginals import MARGINAL_KINDS, EmpiricalMarginal
 
-__all__ = ["GrainGenerator", "GeneratedGrains", "open_generator", "DEFAULT_FLOOR_FRACTION"]
+__all__ = ["GrainGenerator", "GeneratedGrains", "open_generator", "DEFAULT_FLOOR_FRACTION",
+           "NORMALIZE_OPTIONS", "TRANSFORMS"]
 
 DEFAULT_FLOOR_FRACTION = 0.05
 MAX_REJECTION = 0.99
 BATCH = 2048
 _KIND = "grain-generator"
-_FORMAT_VERSION = 1
+_FORMAT_VERSION = 2  # 2: normalize / transform / energy and the working model (reads 1)
+NORMALIZE_OPTIONS = (None, "mean_radius")
+TRANSFORMS = ("linear", "log")
 _MODEL_ATTRS = ("mean_", "modes_", "coefficients_", "eigenvalues_", "reconstruct")
 
 
@@ -151,10 +154,29 @@ class GrainGenerator:
         Marginal distribution of each coefficient (see :mod:`grainshape.generate._marginals`).
     n_modes : int, optional
         Number ``k`` of modes whose coefficients are generated (the others are zero). Default: all
-        ``K`` (the paper keeps all modes: zero POD error).
+        ``K`` (the paper keeps all modes: zero POD error). With ``normalize`` or ``transform``,
+        modes of the working model (see below).
     radius_floor : float, optional
         Grains with any radius below it are rejected. Default: ``DEFAULT_FLOOR_FRACTION`` (5 %) of
         the smallest training radius.
+    normalize : {None, "mean_radius"}
+        ``None`` (the paper): the POD of the radii themselves. ``"mean_radius"``: size and shape
+        are separated -- each training grain's radii are divided by its mean radius ``R_m``
+        (solid-angle weighted) before a POD of the shapes, and ``log R_m`` becomes one more
+        variable of the copula, next to the shape coefficients, so the dependence of shape on
+        size is kept.
+    transform : {"linear", "log"}
+        ``"log"``: the POD (and the copula) is that of ``log r`` (of ``log(r / R_m)`` with
+        ``normalize``) and a grain is ``r = exp(...)``: radii are positive by construction and
+        the modes act multiplicatively (relative detail). ``"linear"`` (the paper): of ``r``.
+    energy : float in (0, 1], optional
+        Choose ``n_modes`` as the smallest ``k`` whose POD energy (of the working model) reaches
+        ``energy``; exclusive with ``n_modes``.
+
+    With ``normalize`` or ``transform``, the generator fits its own POD, the **working model**
+    ``work_model_`` (a :class:`~grainshape.pod.ShapeModel` with the weights of ``model``), on the
+    transformed training radii ``model.reconstruct(model.coefficients_)``; ``model`` is still
+    the reference of the generated grains' ``coefficients`` (projections on its modes).
 
     Attributes
     ----------
@@ -163,12 +185,17 @@ class GrainGenerator:
     training_min_radius_ : float
         Smallest radius of the training grains.
     marginals_ : EmpiricalMarginal or None
-        Column-wise marginals of the ``k`` coefficients (None for ``copula="normal"``).
+        Column-wise marginals of the copula variables (``log R_m`` first with ``normalize``,
+        then the ``k`` coefficients; None for ``copula="normal"``).
     dependence_ : copula or MultivariateNormalModel
+    work_model_ : ShapeModel
+        The model whose coefficients are generated (``model`` itself for the paper's method).
     """
 
     def __init__(self, model, *, copula: str = "gaussian", marginal: str = "exact",
-                 n_modes: int | None = None, radius_floor: float | None = None):
+                 n_modes: int | None = None, radius_floor: float | None = None,
+                 normalize: str | None = None, transform: str = "linear",
+                 energy: float | None = None, _work_model=None):
         missing = [a for a in _MODEL_ATTRS if not hasattr(model, a)]
         if missing:
             raise ParameterError(f"`model` must be a fitted ShapeModel, got {type(model).__name__} "
@@ -176,7 +203,7 @@ class GrainGenerator:
         coeffs = np.asarray(model.coefficients_, dtype=np.float64)
         if coeffs.ndim != 2:
             raise ParameterError(f"`model.coefficients_` must be a (G, K) array, got shape {coeffs.shape}")
-        g, k_all = coeffs.shape
+        g, _ = coeffs.shape
         if g < 3:
             raise ParameterError(f"`model` must be fitted on at least 3 grains to model the "
                                  f"distribution of its coefficients, got {g}")
@@ -184,19 +211,73 @@ class GrainGenerator:
             raise ParameterError(f"`copula` must be one of {tuple(COPULAS)}, got {copula!r}")
         if marginal not in MARGINAL_KINDS:
             raise ParameterError(f"`marginal` must be one of {MARGINAL_KINDS}, got {marginal!r}")
-        if n_modes is None:
+        if normalize not in NORMALIZE_OPTIONS:
+            raise ParameterError(f"`normalize` must be one of {NORMALIZE_OPTIONS}, got {normalize!r}")
+        if transform not in TRANSFORMS:
+            raise ParameterError(f"`transform` must be one of {TRANSFORMS}, got {transform!r}")
+        if energy is not None:
+            if n_modes is not None:
+                raise ParameterError(f"give `n_modes` or `energy`, not both; got n_modes={n_modes!r} "
+                                     f"and energy={energy!r}")
+            if (isinstance(energy, bool | np.bool_) or not isinstance(energy, numbers.Real)
+                    or not 0.0 < energy <= 1.0):
+                raise ParameterError(f"`energy` must be a number in (0, 1], got {energy!r}")
+            energy = float(energy)
+        train = np.asarray(model.reconstruct(coeffs), dtype=np.float64)
+        self.training_min_radius_ = float(train.min())
+        self.model = model
+        self.copula = copula
+        self.marginal = marginal
+        self.normalize = normalize
+        self.transform = transform
+        self.energy = energy
+        self.radius_floor = radius_floor
+        # The working model: the model itself, or the POD of the transformed training radii.
+        self._weights = np.asarray(getattr(model, "weights_", None)
+                                   if getattr(model, "weights_", None) is not None
+                                   else np.full(train.shape[1], 4.0 * np.pi / train.shape[1]),
+                                   dtype=np.float64)
+        self._log_size = None
+        if normalize is None and transform == "linear":
+            self.work_model_ = model
+        else:
+            if transform == "log" and not np.all(train > 0):
+                raise ParameterError(f"`transform`='log' needs positive training radii, got a "
+                                     f"smallest radius of {self.training_min_radius_!r}")
+            y = train
+            if normalize == "mean_radius":
+                size = (train @ self._weights) / self._weights.sum()
+                if not np.all(size > 0):
+                    raise ParameterError("`normalize`='mean_radius' needs positive mean radii, got "
+                                         f"{float(size.min())!r}")
+                self._log_size = np.log(size)
+                y = train / size[:, None]
+            if transform == "log":
+                y = np.log(y)
+            if _work_model is None:
+                from ..pod import ShapeModel
+
+                _work_model = ShapeModel(centered=getattr(model, "centered", True)).fit(
+                    y, weights=self._weights)
+            self.work_model_ = _work_model
+        k_all = int(np.asarray(self.work_model_.coefficients_).shape[1])
+        if energy is not None:
+            # The POD error of docs/architecture.md: smallest k with error(k) <= 1 - energy.
+            if energy == 1.0:
+                n_modes = k_all
+            elif hasattr(self.work_model_, "n_modes_for_error"):
+                n_modes = max(1, int(self.work_model_.n_modes_for_error(1.0 - energy)))
+            else:
+                lam = np.asarray(self.work_model_.eigenvalues_, dtype=np.float64)
+                err = 1.0 - np.cumsum(lam) / lam.sum()
+                n_modes = int(np.argmax(err <= 1.0 - energy)) + 1
+        elif n_modes is None:
             n_modes = k_all
         elif (isinstance(n_modes, bool | np.bool_) or not isinstance(n_modes, numbers.Integral)
               or not 1 <= n_modes <= k_all):
             raise ParameterError(f"`n_modes` must be an integer between 1 and {k_all} (the model's "
                                  f"modes), got {n_modes!r}")
-        self.model = model
-        self.copula = copula
-        self.marginal = marginal
         self.n_modes = int(n_modes)
-        self.radius_floor = radius_floor
-        train = np.asarray(model.reconstruct(coeffs), dtype=np.float64)
-        self.training_min_radius_ = float(train.min())
         if radius_floor is None:
             self.radius_floor_ = max(DEFAULT_FLOOR_FRACTION * self.training_min_radius_, 0.0)
         else:
@@ -210,17 +291,31 @@ class GrainGenerator:
 
     def __repr__(self) -> str:
         state = "fitted" if self.dependence_ is not None else "not fitted"
+        extra = "".join(f", {k}={v!r}" for k, v in (("normalize", self.normalize),
+                                                    ("transform", self.transform),
+                                                    ("energy", self.energy))
+                        if v != {"normalize": None, "transform": "linear", "energy": None}[k])
         return (f"GrainGenerator(copula={self.copula!r}, marginal={self.marginal!r}, "
-                f"n_modes={self.n_modes}, radius_floor={self.radius_floor_:.4g}, {state})")
+                f"n_modes={self.n_modes}{extra}, radius_floor={self.radius_floor_:.4g}, {state})")
 
     # ------------------------------------------------------------------ fitting
     @property
     def settings(self) -> dict:
         return {"copula": self.copula, "marginal": self.marginal, "n_modes": self.n_modes,
-                "radius_floor": self.radius_floor_}
+                "radius_floor": self.radius_floor_, "normalize": self.normalize,
+                "transform": self.transform, "energy": self.energy}
+
+    @property
+    def is_paper_method(self) -> bool:
+        """True when the coefficients of ``model`` itself are generated (no normalize/transform)."""
+        return self.work_model_ is self.model
 
     def _training(self) -> np.ndarray:
-        return np.asarray(self.model.coefficients_, dtype=np.float64)[:, :self.n_modes]
+        """(G, d) training values of the copula variables (``log R_m`` first if normalized)."""
+        c = np.asarray(self.work_model_.coefficients_, dtype=np.float64)[:, :self.n_modes]
+        if self._log_size is not None:
+            c = np.column_stack([self._log_size, c])
+        return c
 
     def fit(self) -> GrainGenerator:
         """Fit the marginals and the dependence model on the model's coefficients; returns self."""
@@ -237,11 +332,29 @@ class GrainGenerator:
     # ------------------------------------------------------------------ sampling
     def _candidates(self, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
         if self.marginals_ is None:
-            coeffs = self.dependence_.sample(BATCH, rng)
+            x = self.dependence_.sample(BATCH, rng)
         else:
-            coeffs = self.marginals_.ppf(self.dependence_.sample(BATCH, rng))
-        radii = np.asarray(self.model.reconstruct(coeffs), dtype=np.float64)
-        return coeffs, radii
+            x = self.marginals_.ppf(self.dependence_.sample(BATCH, rng))
+        if self.is_paper_method:
+            return x, np.asarray(self.model.reconstruct(x), dtype=np.float64)
+        if self._log_size is not None:
+            log_size, a = x[:, 0], x[:, 1:]
+        else:
+            log_size, a = None, x
+        y = np.asarray(self.work_model_.reconstruct(a), dtype=np.float64)
+        with np.errstate(over="ignore"):
+            radii = np.exp(y) if self.transform == "log" else y
+            if log_size is not None:
+                radii = radii * np.exp(log_size)[:, None]
+        return a, radii
+
+    def _output_coefficients(self, radii: np.ndarray, coeffs: np.ndarray) -> np.ndarray:
+        """Coefficients reported with accepted grains: on ``model``'s first k modes."""
+        if self.is_paper_method:
+            return coeffs
+        k = min(self.n_modes, int(np.asarray(self.model.coefficients_).shape[1]))
+        w = self._weights
+        return ((radii - self.model.mean_) * w) @ np.asarray(self.model.modes_)[:k].T
 
     def _accept(self, radii: np.ndarray) -> np.ndarray:
         with np.errstate(invalid="ignore"):
@@ -286,7 +399,8 @@ class GrainGenerator:
                     "another marginal"
                 )
             # Emit full chunks in stream order, cutting the accepted candidates of this batch.
-            r_ok, c_ok = radii[idx], coeffs[idx]
+            r_ok = radii[idx]
+            c_ok = self._output_coefficients(r_ok, coeffs[idx])
             start = 0
             while start < len(idx):
                 take = min(chunk - buffered, len(idx) - start)
@@ -402,23 +516,44 @@ class GrainGenerator:
         return out
 
     # ------------------------------------------------------------------ persistence
+    @staticmethod
+    def _model_bytes(model) -> np.ndarray:
+        with tempfile.TemporaryDirectory(prefix="grainshape-gen-") as tmp:
+            model_path = Path(tmp) / "model.npz"
+            model.save(model_path)
+            return np.frombuffer(model_path.read_bytes(), dtype=np.uint8)
+
+    @staticmethod
+    def _read_model_bytes(path, data, what: str):
+        from ..pod import ShapeModel
+
+        with tempfile.TemporaryDirectory(prefix="grainshape-gen-") as tmp:
+            model_path = Path(tmp) / "model.npz"
+            model_path.write_bytes(np.asarray(data, dtype=np.uint8).tobytes())
+            try:
+                return ShapeModel.load(model_path)
+            except ModelFileError as exc:
+                raise ModelFileError(path, f"{what}: {exc.problem}") from None
+
     def save(self, path: str | os.PathLike) -> Path:
         """Write the fitted generator, with its shape model embedded, to one ``.npz`` archive.
 
-        ``kind="grain-generator"``, ``format_version=1``; written atomically. The model is stored as
-        the bytes of its own archive (``ShapeModel.save``), so the file is self-contained.
+        ``kind="grain-generator"``, ``format_version=2``; written atomically. The model is stored as
+        the bytes of its own archive (``ShapeModel.save``), so the file is self-contained; so is
+        the working model of a ``normalize`` / ``transform`` generator (``work_model_file``), so a
+        loaded generator draws exactly the same grains on any machine. Version 1 files (no
+        ``normalize`` / ``transform`` / ``energy``: the paper's method) are still read.
         """
         self._check_fitted()
         if not hasattr(self.model, "save"):
             raise ParameterError(f"the model ({type(self.model).__name__}) cannot be saved")
-        with tempfile.TemporaryDirectory(prefix="grainshape-gen-") as tmp:
-            model_path = Path(tmp) / "model.npz"
-            self.model.save(model_path)
-            model_bytes = np.frombuffer(model_path.read_bytes(), dtype=np.uint8)
-        arrays = {"model_file": model_bytes}
+        arrays = {"model_file": self._model_bytes(self.model)}
+        if not self.is_paper_method:
+            arrays["work_model_file"] = self._model_bytes(self.work_model_)
         arrays.update({f"dep_{k}": np.asarray(v) for k, v in self.dependence_.to_arrays().items()})
         meta = {"copula": self.copula, "marginal": self.marginal, "n_modes": self.n_modes,
                 "radius_floor": self.radius_floor, "radius_floor_used": self.radius_floor_,
+                "normalize": self.normalize, "transform": self.transform, "energy": self.energy,
                 "model_fingerprint": _model_fingerprint(self.model),
                 "grainshape_version": __version__}
         return save_archive(path, kind=_KIND, format_version=_FORMAT_VERSION, arrays=arrays,
@@ -426,7 +561,7 @@ class GrainGenerator:
 
     @classmethod
     def load(cls, path: str | os.PathLike, model=None) -> GrainGenerator:
-        """Read a generator written by :meth:`save`.
+        """Read a generator written by :meth:`save` (format versions 1 and 2).
 
         Parameters
         ----------
@@ -441,7 +576,7 @@ class GrainGenerator:
             Missing, truncated, corrupt or foreign file, newer format, missing arrays, an embedded
             model that cannot be read, or a ``model`` that is not the one of the file.
         """
-        arrays, meta, _ = load_archive(path, kind=_KIND, max_version=_FORMAT_VERSION)
+        arrays, meta, version = load_archive(path, kind=_KIND, max_version=_FORMAT_VERSION)
         try:
             copula = str(meta["copula"])
             marginal = str(meta["marginal"])
@@ -450,33 +585,43 @@ class GrainGenerator:
             fingerprint = str(meta["model_fingerprint"])
             dep_arrays = {k[4:]: v for k, v in arrays.items() if k.startswith("dep_")}
             model_bytes = arrays["model_file"]
+            # Version 1 files knew only the paper's method.
+            normalize = meta.get("normalize") if version >= 2 else None
+            transform = str(meta.get("transform", "linear")) if version >= 2 else "linear"
         except (KeyError, TypeError, ValueError) as exc:
             raise ModelFileError(path, f"grain generator file lacks or has invalid entries ({exc})"
                                  ) from None
         if copula not in COPULAS or marginal not in MARGINAL_KINDS:
             raise ModelFileError(path, f"grain generator file names an unknown copula {copula!r} "
                                        f"or marginal {marginal!r}")
+        if normalize not in NORMALIZE_OPTIONS or transform not in TRANSFORMS:
+            raise ModelFileError(path, f"grain generator file names an unknown normalize "
+                                       f"{normalize!r} or transform {transform!r}")
+        work = None
+        if normalize is not None or transform != "linear":
+            if "work_model_file" not in arrays:
+                raise ModelFileError(path, "grain generator file lacks its working model "
+                                           "(work_model_file)")
+            work = cls._read_model_bytes(path, arrays["work_model_file"], "embedded working model")
         if model is None:
-            from ..pod import ShapeModel
-
-            with tempfile.TemporaryDirectory(prefix="grainshape-gen-") as tmp:
-                model_path = Path(tmp) / "model.npz"
-                model_path.write_bytes(np.asarray(model_bytes, dtype=np.uint8).tobytes())
-                try:
-                    model = ShapeModel.load(model_path)
-                except ModelFileError as exc:
-                    raise ModelFileError(path, f"embedded shape model: {exc.problem}") from None
+            model = cls._read_model_bytes(path, model_bytes, "embedded shape model")
         if _model_fingerprint(model) != fingerprint:
             raise ModelFileError(path, "was fitted on a different shape model than the one given")
         try:
             gen = cls(model, copula=copula, marginal=marginal, n_modes=n_modes,
-                      radius_floor=None if floor is None else float(floor))
+                      radius_floor=None if floor is None else float(floor),
+                      normalize=normalize, transform=transform, _work_model=work)
+            # energy only chose n_modes at fit time; it is kept as a record.
+            energy = meta.get("energy") if version >= 2 else None
+            gen.energy = None if energy is None else float(energy)
             dep = COPULAS[copula].from_arrays(dep_arrays)
-        except (KeyError, TypeError, ValueError, np.linalg.LinAlgError) as exc:
+        except (KeyError, TypeError, ValueError, np.linalg.LinAlgError, ParameterError) as exc:
             raise ModelFileError(path, f"grain generator file has invalid contents ({exc})") from None
-        if dep.dim_ != n_modes:
+        dim = n_modes + (normalize is not None)
+        if dep.dim_ != dim:
             raise ModelFileError(path, f"grain generator file has a {copula} model of dimension "
-                                       f"{dep.dim_} for {n_modes} modes")
+                                       f"{dep.dim_} for {n_modes} modes"
+                                       + (" and the size" if normalize is not None else ""))
         gen.dependence_ = dep
         gen.marginals_ = (None if copula == "normal"
                           else EmpiricalMarginal(gen._training(), kind=marginal))
