@@ -149,12 +149,31 @@ def test_greedy_hull_beats_random_vertex_subsets(stones5, signed_volume):
     assert greedy > random_best
 
 
-@pytest.mark.parametrize("n", [4, 12])
-def test_clustering_to_very_few_vertices_is_refused(stones5, n):
-    # a coarse grid pinches the surface: no closed result, a clear error instead of a broken mesh
-    with pytest.raises(MeshQualityError,
-                       match=f"stone_000: vertex clustering cannot keep a closed surface .* {n} "):
-        reduce_meshes(stones5[:1], n, method="clustering")
+@pytest.mark.parametrize("method", ["clustering", "quadric"])
+def test_reductions_that_find_no_closed_surface_are_refused(stones5, monkeypatch, method):
+    if method == "quadric":
+        pytest.importorskip("fast_simplification")
+    from grainshape.export import _polyhedra
+
+    monkeypatch.setattr(_polyhedra, "_is_closed", lambda faces, n: False)
+    with pytest.raises(MeshQualityError, match=f"stone_000: .*{method}.* no closed surface .* 30 "):
+        reduce_vertices(stones5[0], 30, method=method)
+    # "auto" falls back to the convex reduction and says so
+    red = reduce_vertices(stones5[0], 30)
+    assert "(hull, " in red.notes[-1] and "found no closed surface" in red.notes[-1]
+    assert len(red.vertices) <= 30 and red.to_trimesh().is_convex
+
+
+def test_clean_faces_removes_fins_and_duplicates():
+    from grainshape.export._polyhedra import _clean_faces, _is_closed
+
+    v = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1], [5, 5, 5]])
+    tet = np.array([[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]])
+    fin = np.array([[1, 2, 4], [4, 2, 1]])            # two opposite faces: zero volume
+    dup = np.array([[2, 3, 1], [0, 0, 3]])             # a rotated copy, a degenerate face
+    cv, cf = _clean_faces(v, np.concatenate([tet, fin, dup]))
+    assert len(cv) == 4 and len(cf) == 4 and _is_closed(cf, 4)
+    assert not _is_closed(cf[:3], 4)
 
 
 def test_reducing_a_cube_keeps_it(cube, signed_volume):

@@ -15,17 +15,19 @@ Methods of :func:`reduce_vertices`
     The result is always convex and keeps a subset of the original hull vertices.
 ``"quadric"``
     Quadric error edge-collapse decimation (Garland-Heckbert) by the optional dependency
-    ``fast-simplification``; keeps concavities.
+    ``fast-simplification``; keeps concavities. The face target is lowered until the result is
+    a closed, positive-volume surface within the bound (else MeshQualityError).
 ``"clustering"``
     Vertex clustering on a regular grid: among 80 cell sizes from coarse to fine, the finest
     whose clusters (each replaced by the mean of its vertices) are at most ``max_vertices`` and
-    still form a closed, consistently oriented surface. No dependency, keeps concavities, but
-    coarse grids pinch the surface: on the 500-vertex stones it fails (MeshQualityError) below
-    about 20-40 vertices, where ``"hull"`` or ``"quadric"`` are the choices.
+    still form a closed, consistently oriented, positive-volume surface (after removing the
+    zero-volume fins that pinched cells leave). No dependency, keeps concavities; coarser and
+    rougher than ``"quadric"``; MeshQualityError when no cell size works (measured on 40 stones:
+    all reach 24 vertices, 39 reach 12, 25 reach 4).
 ``"auto"``
     ``"hull"`` when the mesh is convex (volume equal to its hull volume within 1e-9), else
     ``"quadric"`` when ``fast-simplification`` is installed, else ``"clustering"``, and
-    ``"hull"`` when clustering finds no closed surface. The method used is recorded in the mesh
+    ``"hull"`` when that finds no closed surface. The method used is recorded in the mesh
     notes and in the report.
 """
 
@@ -181,13 +183,26 @@ def _greedy_hull(points: np.ndarray, max_vertices: int, label: str,
 
 
 def _clean_faces(v: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Drop faces with a repeated vertex and duplicate faces, then unused vertices."""
+    """Drop faces with a repeated vertex; merge faces on the same three vertices (a pair of
+    opposite ones is a zero-volume fin and goes, like-oriented copies leave one); then drop
+    unused vertices."""
     f = f[(f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 0] != f[:, 2])]
     if len(f) == 0:
         return v[:0], f
-    _, first = np.unique(np.sort(f, axis=1), axis=0, return_index=True)
-    f = f[np.sort(first)]
-    return _compact(v, f)
+    srt = np.sort(f, axis=1)
+    # +1 when the face is a cyclic rotation of its sorted vertices (same orientation), else -1
+    even = ((f == srt).all(axis=1) | (f == srt[:, [1, 2, 0]]).all(axis=1)
+            | (f == srt[:, [2, 0, 1]]).all(axis=1))
+    parity = np.where(even, 1.0, -1.0)
+    _, first, inverse = np.unique(srt, axis=0, return_index=True, return_inverse=True)
+    net = np.bincount(inverse.ravel(), weights=parity)
+    keep = np.sort(first[net != 0])
+    out = f[keep]
+    flip = np.sign(net[inverse.ravel()[keep]]) != parity[keep]
+    out[flip] = out[flip][:, ::-1]
+    if len(out) == 0:
+        return v[:0], out
+    return _compact(v, out)
 
 
 def _is_closed(faces: np.ndarray, n_vertices: int) -> bool:
@@ -232,7 +247,7 @@ def _cluster(mesh: TriangleMesh, max_vertices: int) -> tuple[np.ndarray, np.ndar
             best = (cv, cf)
     if best is None:
         raise MeshQualityError(
-            _label(mesh), f"vertex clustering cannot keep a closed surface with at most "
+            _label(mesh), f"vertex clustering finds no closed surface with at most "
                           f"{max_vertices} vertices; use method='hull' (convex) or 'quadric' "
                           "(pip install fast-simplification)")
     return best
@@ -245,25 +260,27 @@ def _quadric(mesh: TriangleMesh, max_vertices: int) -> tuple[np.ndarray, np.ndar
         raise ParameterError(
             "`method='quadric'` needs the package fast-simplification "
             "(pip install fast-simplification); use method='clustering' or 'hull'") from exc
-    v, f = mesh.vertices, mesh.faces
-    # A closed genus-0 surface has F = 2V - 4 faces.
+    v = np.array(mesh.vertices, dtype=np.float64, order="C")
+    f = np.array(mesh.faces, dtype=np.int32, order="C")
+    # A closed genus-0 surface has F = 2V - 4 faces. Lower the face target until the result
+    # has few enough vertices and is a closed, positive-volume surface (a collapse can pinch it).
     target = max(4, 2 * max_vertices - 4)
-    for _ in range(30):
+    for _ in range(40):
         if target >= len(f):
-            rv, rf = _clean_faces(v, f)
+            rv, rf = _clean_faces(mesh.vertices, mesh.faces)
         else:
-            rv, rf = fast_simplification.simplify(np.array(v, dtype=np.float64, order="C"),
-                                                    np.array(f, dtype=np.int32, order="C"),
-                                                    target_count=target)
+            rv, rf = fast_simplification.simplify(v, f, target_count=target)
             rv, rf = _clean_faces(np.asarray(rv, np.float64), np.asarray(rf, np.int64))
-        if len(rv) <= max_vertices:
+        if (len(rv) <= max_vertices and _is_closed(rf, len(rv))
+                and volume_area_centroid(rv, rf)[0] > 0):
+            return rv, rf
+        step = 2 * (len(rv) - max_vertices) if len(rv) > max_vertices else 2
+        target -= max(2, step)
+        if target < 4:
             break
-        target = max(4, target - max(2, 2 * (len(rv) - max_vertices)))
-    if len(rv) > max_vertices or len(rf) < 4:
-        raise MeshQualityError(
-            _label(mesh), f"quadric decimation cannot reach {max_vertices} vertices; "
-                          "use method='hull'")
-    return rv, rf
+    raise MeshQualityError(
+        _label(mesh), f"quadric decimation finds no closed surface with at most {max_vertices} "
+                      "vertices; use method='hull'")
 
 
 def _resolve_method(mesh: TriangleMesh, method: str) -> str:
@@ -289,16 +306,15 @@ def _reduce(mesh: TriangleMesh, max_vertices: int, method: str) -> tuple[Triangl
         v, f = _greedy_hull(mesh.vertices, max_vertices, _label(mesh))
     elif n0 <= max_vertices:
         return mesh, method
-    elif method == "quadric":
-        v, f = _quadric(mesh, max_vertices)
     else:
         try:
-            v, f = _cluster(mesh, max_vertices)
+            v, f = (_quadric if method == "quadric" else _cluster)(mesh, max_vertices)
         except MeshQualityError:
             if not auto:
                 raise
-            # "auto" without fast-simplification: a convex result rather than none (reported).
-            method, extra = "hull", ", clustering found no closed surface"
+            # "auto": a convex result rather than none (reported in the notes and the report).
+            extra = f", {method} found no closed surface"
+            method = "hull"
             v, f = _greedy_hull(mesh.vertices, max_vertices, _label(mesh))
     note = f"vertices reduced ({method}{extra}): {n0} -> {len(v)} (max {max_vertices})"
     return mesh.with_(vertices=v, faces=f, notes=mesh.notes + (note,)), method
