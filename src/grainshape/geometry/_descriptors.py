@@ -252,7 +252,7 @@ def _check_radii(radii) -> np.ndarray:
     if r.ndim != 2 or r.shape[0] == 0 or r.shape[1] < 4:
         raise ParameterError(f"`radii` must be a (G, M) array with G >= 1 and M >= 4, got "
                              f"shape {np.shape(radii)}")
-    if not (np.isfinite(r).all() and (r > 0).all()):
+    if not (r.min() > 0 and np.isfinite(r.max())):        # no (G, M) temporaries
         finite = np.isfinite(r)
         raise ParameterError(
             f"`radii` must be finite and positive, got {np.count_nonzero(~finite)} non-finite "

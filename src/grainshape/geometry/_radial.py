@@ -18,9 +18,19 @@ and the per-grain work is a few array passes over ``(F, g)`` blocks of grains (`
   centroid, batched ``eigh`` of ``(g, 3, 3)`` for the principal axes;
 * extents: ranges of ``r_i (d_i . e_k)`` over the vertices for each principal axis ``e_k`` (the
   centroid cancels in a range, the axis signs do not matter);
-* convexity: a grain none of whose edges is reflex is convex (see :func:`convex_grains`), its
-  hull is the radial mesh itself and its convexity is exactly 1; the other grains go to Qhull
-  (:func:`hull_volumes`), serially or in worker processes.
+* convexity: a grain none of whose edges is reflex is convex (:meth:`Kernel._no_reflex_edge`):
+  its hull is the radial mesh itself and its convexity is exactly 1, without Qhull. The other
+  grains (all real and generated ballast grains: they have concave edges) go to Qhull one by one
+  (:func:`hull_task`), serially or in worker processes; that is the one per-grain loop left, about
+  1 ms of CPU per grain of 500 vertices. Measured and dropped: leaving out the vertices that a
+  local test proves to be inside the hull (below the plane of three ring neighbours) removed
+  about 150 of 500 points per stone but saved less Qhull time (0.13 ms) than it cost (0.3 ms);
+  Qhull options other than scipy's defaults change nothing measurable, and "Qbb Qt" even
+  returns the volume of the rescaled points (4 instead of 6 for a 1 x 2 x 3 box, scipy 1.17),
+  so :data:`QHULL_OPTIONS` is plain "Qt".
+
+Every result agrees with the tetrahedron sums and Qhull on all points of the first
+implementation to about 1e-14 relative (tests/geometry/test_radial_fast.py).
 """
 
 from __future__ import annotations
