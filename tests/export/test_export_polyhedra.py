@@ -266,3 +266,14 @@ def test_auto_without_fast_simplification_falls_back_and_says_so(stones5, monkey
         assert f"({method}" in g.notes[-1]
     with pytest.raises(ParameterError, match="needs the package fast-simplification"):
         reduce_vertices(stones5[0], 24, method="quadric")
+
+
+def test_two_worker_processes_give_the_serial_result(stones5):
+    serial, rep1 = prepare_polyhedra(stones5[:4], convex=True, max_vertices=20)
+    parallel, rep2 = prepare_polyhedra(stones5[:4], convex=True, max_vertices=20, jobs=2)
+    for a, b in zip(serial, parallel, strict=True):
+        np.testing.assert_array_equal(a.vertices, b.vertices)
+        np.testing.assert_array_equal(a.faces, b.faces)
+        assert a.notes == b.notes
+    for key, value in rep1.table().items():
+        np.testing.assert_array_equal(value, rep2.table()[key])

@@ -122,7 +122,8 @@ def write_lmgc90(meshes: Sequence[TriangleMesh], folder: str | os.PathLike, *,
                  spacing: float | None = None, gap: float = 0.1,
                  grid: tuple[int, int, int] | None = None, origin=(0.0, 0.0, 0.0),
                  scale: float | None = None, rng=None, density: float = 2650.0, friction: float = 0.5,
-                 progress: Callable[[Iterable], Iterable] | None = None) -> Path:
+                 progress: Callable[[Iterable], Iterable] | None = None, jobs: int = 1,
+               scheduler=None) -> Path:
     """Write grains for LMGC90: one ``.npz`` per grain, a JSON index and a loader script.
 
     Parameters
@@ -147,6 +148,8 @@ def write_lmgc90(meshes: Sequence[TriangleMesh], folder: str | os.PathLike, *,
         Written into the loader script (kg/m^3, Coulomb coefficient).
     progress : callable, optional
         Wraps the iterable of grains during convexification / reduction.
+    jobs, scheduler
+        Parallel convexification / reduction (see :func:`grainshape.export.prepare_polyhedra`).
 
     Returns
     -------
@@ -162,7 +165,7 @@ def write_lmgc90(meshes: Sequence[TriangleMesh], folder: str | os.PathLike, *,
     folder = ensure_output_dir(folder)
     grains_dir = ensure_output_dir(folder / "grains")
     grains, rep = prepare_polyhedra(meshes, convex=convex, max_vertices=max_vertices,
-                                    progress=progress)
+                                    progress=progress, jobs=jobs, scheduler=scheduler)
     placed, layout = layout_grains(grains, spacing=spacing, gap=gap, grid=grid, origin=origin,
                                    rng=rng)
     stems = file_stems(meshes)

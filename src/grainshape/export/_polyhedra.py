@@ -488,27 +488,44 @@ class ReductionReport:
         return d
 
 
-def _measure(before: list[TriangleMesh], after: list[TriangleMesh], methods: list[str],
-             max_vertices: int | None) -> ReductionReport:
-    vab = np.array([volume_area_centroid(m.vertices, m.faces)[:2] for m in before])
-    vaa = np.array([volume_area_centroid(m.vertices, m.faces)[:2] for m in after])
+def _prepare_one(mesh: TriangleMesh, *, convex: bool, max_vertices: int | None,
+                 method: str) -> tuple[TriangleMesh, str, tuple[float, float, float, float, float]]:
+    """One grain of :func:`prepare_polyhedra`: the result, the method used and
+    ``(volume, area) before, (volume, area) after, deviation`` (a top-level function, so that
+    it pickles for worker processes)."""
+    if convex and max_vertices is not None:
+        out, used = _reduce(mesh, max_vertices, "hull")
+    elif convex:
+        out, used = convex_hull(mesh), "hull-full"
+    elif max_vertices is not None:
+        out, used = _reduce(mesh, max_vertices, method)
+    else:
+        out, used = mesh, "none"
+    vb, ab, _ = volume_area_centroid(mesh.vertices, mesh.faces)
+    va, aa, _ = volume_area_centroid(out.vertices, out.faces)
+    dev = 0.0 if out is mesh else surface_deviation(mesh, out)
+    return out, used, (vb, ab, va, aa, dev)
 
-    def sphericity(va):
-        return np.pi ** (1.0 / 3.0) * (6.0 * va[:, 0]) ** (2.0 / 3.0) / va[:, 1]
 
-    r_eq = (3.0 * vab[:, 0] / (4.0 * np.pi)) ** (1.0 / 3.0)
-    dev = np.array([0.0 if a is b else surface_deviation(a, b) for a, b in zip(before, after, strict=True)])
+def _report(before: Sequence[TriangleMesh], after: Sequence[TriangleMesh], methods: Sequence[str],
+            stats: np.ndarray, max_vertices: int | None) -> ReductionReport:
+    vb, ab, va, aa, dev = stats.T
+
+    def sphericity(v, a):
+        return np.pi ** (1.0 / 3.0) * (6.0 * v) ** (2.0 / 3.0) / a
+
+    r_eq = (3.0 * vb / (4.0 * np.pi)) ** (1.0 / 3.0)
     return ReductionReport(
         names=tuple(m.name for m in before),
         method=tuple(methods),
         max_vertices=max_vertices,
         n_vertices_before=np.array([len(m.vertices) for m in before], dtype=np.int64),
         n_vertices_after=np.array([len(m.vertices) for m in after], dtype=np.int64),
-        volume_before=vab[:, 0],
-        volume_after=vaa[:, 0],
-        relative_volume_change=vaa[:, 0] / vab[:, 0] - 1.0,
-        sphericity_before=sphericity(vab),
-        sphericity_after=sphericity(vaa),
+        volume_before=vb,
+        volume_after=va,
+        relative_volume_change=va / vb - 1.0,
+        sphericity_before=sphericity(vb, ab),
+        sphericity_after=sphericity(va, aa),
         max_deviation=dev / r_eq,
     )
 
@@ -516,6 +533,7 @@ def _measure(before: list[TriangleMesh], after: list[TriangleMesh], methods: lis
 def prepare_polyhedra(meshes: Sequence[TriangleMesh], *, convex: bool = True,
                       max_vertices: int | None = None, method: str = "auto",
                       progress: Callable[[Iterable], Iterable] | None = None,
+                      jobs: int = 1, scheduler=None,
                       ) -> tuple[list[TriangleMesh], ReductionReport]:
     """Convex hull and/or vertex reduction of each grain, with the report of what changed.
 
@@ -532,6 +550,9 @@ def prepare_polyhedra(meshes: Sequence[TriangleMesh], *, convex: bool = True,
         Reduction method for ``convex=False`` (see :func:`reduce_vertices`).
     progress : callable, optional
         Wraps the iterable of grains (e.g. a tqdm progress bar).
+    jobs, scheduler
+        Worker processes / Dask scheduler (:func:`grainshape.parallel.map_grains`); the
+        results do not depend on them. The hull of each grain (Qhull) is per-grain work.
 
     Returns
     -------
@@ -539,28 +560,24 @@ def prepare_polyhedra(meshes: Sequence[TriangleMesh], *, convex: bool = True,
         G processed grains, in order.
     report : ReductionReport
     """
+    from functools import partial
+
+    from ..parallel import map_grains
+
     meshes = as_mesh_list(meshes)
     n = check_max_vertices(max_vertices)
     if method not in _METHODS:
         raise ParameterError(f"`method` must be one of {_METHODS}, got {method!r}")
-    out, methods = [], []
-    for m in (meshes if progress is None else progress(meshes)):
-        if convex and n is not None:
-            r, used = _reduce(m, n, "hull")
-        elif convex:
-            r, used = convex_hull(m), "hull-full"
-        elif n is not None:
-            r, used = _reduce(m, n, method)
-        else:
-            r, used = m, "none"
-        out.append(r)
-        methods.append(used)
-    return out, _measure(meshes, out, methods, n)
+    results = map_grains(partial(_prepare_one, convex=bool(convex), max_vertices=n, method=method),
+                         meshes, jobs=jobs, scheduler=scheduler, progress=progress)
+    out = [r[0] for r in results]
+    return out, _report(meshes, out, [r[1] for r in results],
+                        np.array([r[2] for r in results], dtype=np.float64).reshape(-1, 5), n)
 
 
 def convexify(meshes: Sequence[TriangleMesh], *,
-              progress: Callable[[Iterable], Iterable] | None = None,
-              ) -> tuple[list[TriangleMesh], ReductionReport]:
+              progress: Callable[[Iterable], Iterable] | None = None, jobs: int = 1,
+              scheduler=None) -> tuple[list[TriangleMesh], ReductionReport]:
     """Convex hull of each grain and the relative volume change per grain.
 
     Returns
@@ -571,14 +588,16 @@ def convexify(meshes: Sequence[TriangleMesh], *,
         ``relative_volume_change = V_hull / V - 1 >= 0`` (that is ``1 / convexity - 1``) and
         ``max_deviation`` the deepest concavity relative to the equivalent radius.
     """
-    return prepare_polyhedra(meshes, convex=True, progress=progress)
+    return prepare_polyhedra(meshes, convex=True, progress=progress, jobs=jobs,
+                             scheduler=scheduler)
 
 
 def reduce_meshes(meshes: Sequence[TriangleMesh], max_vertices: int, *, method: str = "auto",
-                  progress: Callable[[Iterable], Iterable] | None = None,
-                  ) -> tuple[list[TriangleMesh], ReductionReport]:
-    """:func:`reduce_vertices` of each grain, with the per-grain :class:`ReductionReport`."""
+                  progress: Callable[[Iterable], Iterable] | None = None, jobs: int = 1,
+                  scheduler=None) -> tuple[list[TriangleMesh], ReductionReport]:
+    """:func:`reduce_vertices` of each grain, with the per-grain :class:`ReductionReport`
+    (``jobs`` / ``scheduler``: see :func:`prepare_polyhedra`)."""
     if check_max_vertices(max_vertices) is None:
         raise ParameterError("`max_vertices` must be an integer >= 4, got None")
     return prepare_polyhedra(meshes, convex=False, max_vertices=max_vertices, method=method,
-                             progress=progress)
+                             progress=progress, jobs=jobs, scheduler=scheduler)

@@ -137,7 +137,8 @@ def write_yade(meshes: Sequence[TriangleMesh], path: str | os.PathLike, *,
                convex: bool = True, max_vertices: int | None = None,
                scale: float | None = None,
                rng=None, report: str | os.PathLike | None = None,
-               progress: Callable[[Iterable], Iterable] | None = None) -> Path:
+               progress: Callable[[Iterable], Iterable] | None = None, jobs: int = 1,
+               scheduler=None) -> Path:
     """Write grains as a YADE polyhedra text file (``yade.ymport.textPolyhedra``).
 
     Parameters
@@ -162,6 +163,8 @@ def write_yade(meshes: Sequence[TriangleMesh], path: str | os.PathLike, *,
         Also write the per-grain :class:`~grainshape.export.ReductionReport` as CSV there.
     progress : callable, optional
         Wraps the iterable of grains during convexification / reduction.
+    jobs, scheduler
+        Parallel convexification / reduction (see :func:`grainshape.export.prepare_polyhedra`).
 
     Returns
     -------
@@ -174,7 +177,7 @@ def write_yade(meshes: Sequence[TriangleMesh], path: str | os.PathLike, *,
     if not path.parent.is_dir():
         raise OutputError(path, "the folder of the output file does not exist")
     grains, rep = prepare_polyhedra(meshes, convex=convex, max_vertices=max_vertices,
-                                    progress=progress)
+                                    progress=progress, jobs=jobs, scheduler=scheduler)
     placed, layout = layout_grains(grains, spacing=spacing, gap=gap, grid=grid, origin=origin,
                                    rng=rng)
     units = sorted({m.unit for m in meshes if m.unit}) or ["(unknown)"]
