@@ -112,3 +112,67 @@ def test_sets_do_not_depend_on_the_other_sizes(report, synthetic_dataset, synthe
     assert alone.radial[SIZES[1]] == report.radial[SIZES[1]]
     assert alone.heldout.test_names == report.heldout.test_names
     assert alone.heldout.vs_test == report.heldout.vs_test
+
+
+def test_variants_with_generator_options(synthetic_dataset, synthetic_model):
+    variants = (("gaussian", "exact"),
+                ("gaussian", "exact", {"normalize": "mean_radius", "transform": "log", "energy": 0.99}),
+                ("gaussian", "exact", {"n_modes": 3}))
+    rep = validation_study(synthetic_dataset, synthetic_model, sizes=(100,), variants=variants,
+                           variant_sizes=(120,), heldout_size=None, spread_seeds=3, rng=1)
+    names = [v.name for v in rep.variants]
+    assert names == ["gaussian/exact", "gaussian/exact [mean_radius, log, energy=0.99]",
+                     "gaussian/exact [n_modes=3]"]
+    opt = rep.variants[1]
+    gen = GrainGenerator(synthetic_model, normalize="mean_radius", transform="log", energy=0.99)
+    assert opt.options == variants[1][2] and opt.n_modes == gen.n_modes
+    assert rep.variants[2].n_modes == 3
+    # Replicates: the default and the best variant have spread_seeds scores, the others one.
+    for v in rep.variants:
+        expected = 3 if v.name in (rep.best, rep.default_variant) else 1
+        assert len(v.seed_statistics) == expected
+        assert v.seed_statistics[0] == v.mean_statistic
+    best = next(v for v in rep.variants if v.name == rep.best)
+    assert rep.best_spread == best.spread > 0
+    assert rep.best in rep.ties
+    for v in rep.variants:
+        assert (v.name in rep.ties) == (v.mean_statistic <= best.mean_statistic + 2 * rep.best_spread)
+    d = rep.to_dict()
+    assert d["ties"] == list(rep.ties) and d["variants"][1]["options"]["transform"] == "log"
+    # The same variant set is reproduced alone from its seed (the name is the seed key).
+    alone = validation_study(synthetic_dataset, synthetic_model, sizes=(100,),
+                             variants=variants[1:2], variant_sizes=(120,), heldout_size=None,
+                             spread_seeds=1, rng=1)
+    assert alone.variants[0].tables == opt.tables
+    assert alone.ties == (alone.best,) and alone.best_spread != alone.best_spread  # NaN
+
+
+def test_default_generator_options(synthetic_dataset, synthetic_model):
+    opts = {"normalize": "mean_radius", "transform": "log"}
+    rep = validation_study(synthetic_dataset, synthetic_model, sizes=(150,), variants=VARIANTS[:1],
+                           variant_sizes=(100,), heldout_size=150, generator_options=opts,
+                           spread_seeds=1, rng=2)
+    assert rep.default_variant == "gaussian/exact [mean_radius, log]"
+    assert rep.settings["generator_options"] == opts
+    gen = GrainGenerator(synthetic_model, **opts).fit()
+    again = ks_table(radial_properties(synthetic_dataset.radii, synthetic_dataset.directions).table(),
+                     radial_properties(gen.sample(150, rep.seeds[150]).radii,
+                                       synthetic_dataset.directions).table(),
+                     label=rep.radial[150].label)
+    assert again == rep.radial[150]
+
+
+def test_bad_variant_options(synthetic_dataset, synthetic_model):
+    with pytest.raises(ParameterError, match=r"`variants` options must be among .*got \['copula'\]"):
+        validation_study(synthetic_dataset, synthetic_model, sizes=(10,),
+                         variants=(("gaussian", "exact", {"copula": "normal"}),))
+    with pytest.raises(ParameterError, match=r"`variants` must be \(copula, marginal\) pairs or"):
+        validation_study(synthetic_dataset, synthetic_model, sizes=(10,),
+                         variants=(("gaussian", "exact", "log"),))
+    with pytest.raises(ParameterError, match=r"`variants` must hold at least one variant"):
+        validation_study(synthetic_dataset, synthetic_model, sizes=(10,), variants=())
+    with pytest.raises(ParameterError, match="`spread_seeds` must be a positive integer, got 0"):
+        validation_study(synthetic_dataset, synthetic_model, sizes=(10,), spread_seeds=0)
+    with pytest.raises(ParameterError, match=r"`normalize` must be one of .*got 'volume'"):
+        validation_study(synthetic_dataset, synthetic_model, sizes=(10,), heldout_size=None,
+                         variants=VARIANTS[:1], generator_options={"normalize": "volume"})

@@ -3,7 +3,9 @@
 * :class:`EmpiricalMarginal` -- "exact" (the discrete ECDF of the paper), "interpolated", "kde".
 * :class:`GaussianCopula` (the method), :class:`StudentTCopula`, :class:`IndependenceCopula`,
   :class:`MultivariateNormalModel` (no copula, for comparison); :func:`nearest_correlation`.
-* :class:`GrainGenerator` -- fit on a :class:`~grainshape.pod.ShapeModel`, ``sample`` /
+* :class:`GrainGenerator` -- fit on a :class:`~grainshape.pod.ShapeModel` (default: the paper's
+  method; options ``normalize="mean_radius"``, ``transform="log"``, ``energy=`` -- see
+  docs/generator.md), ``sample`` /
   ``sample_iter`` (streaming, identical to one ``sample`` call), ``meshes``, ``save`` / ``load``;
   :func:`open_generator` accepts a generator file or a shape-model file.
 """
@@ -23,6 +25,8 @@ from ._generator import (
     BATCH,
     DEFAULT_FLOOR_FRACTION,
     MAX_REJECTION,
+    NORMALIZE_OPTIONS,
+    TRANSFORMS,
     GeneratedGrains,
     GrainGenerator,
     open_generator,
@@ -47,4 +51,6 @@ __all__ = [
     "DEFAULT_FLOOR_FRACTION",
     "MAX_REJECTION",
     "BATCH",
+    "NORMALIZE_OPTIONS",
+    "TRANSFORMS",
 ]

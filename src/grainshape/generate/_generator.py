@@ -5,6 +5,24 @@ turned into coefficients by the empirical marginals of the training coefficients
 a multivariate normal -- and maps them to radial functions ``r = mean + a @ modes[:k]`` with
 :meth:`ShapeModel.reconstruct`.
 
+**The default is the paper's method**: Gaussian copula, exact empirical marginals, all modes of the
+POD of the radii. On the 132 embedded stones it matches surface, volume, mean radius, elongation
+and flatness, but not sphericity and convexity: the generated grains are rougher (convexity median
+0.887 against 0.915), because independent-looking draws of the many high-order coefficients add
+incoherent small-scale relief (see docs/generator.md for the measurements). Options:
+
+* ``normalize="mean_radius"`` -- size/shape separation: the POD of ``r / R_m`` and ``log R_m`` as
+  one more copula variable, so the dependence of shape on size is modelled (and every generated
+  grain's mean radius is one of the drawn sizes);
+* ``transform="log"`` -- the POD of ``log r`` (``log(r / R_m)`` with ``normalize``): radii are
+  positive by construction, detail is relative to the local radius;
+* ``energy=e`` -- generate only the modes holding a share ``e`` of the POD energy (``n_modes``
+  chosen by the error definition of docs/architecture.md).
+
+The recommended setting for DEM use, ``RECOMMENDED_OPTIONS`` of :mod:`grainshape.validate`
+(size/shape separation, log radii, an energy threshold), matches all seven descriptors on the
+stones; docs/generator.md gives the table, the trade-offs and how to check it on other grains.
+
 **Rejection.** Nothing in the statistical model forbids combinations of coefficients that give a
 negative radius (the surface would pass through the centre: not a grain). Every generated grain
 whose radii are not all finite and at least ``radius_floor`` is rejected and redrawn. The default

@@ -6,7 +6,8 @@
   Kendall tau matrices (POD coefficients, descriptor pairs).
 * :func:`validation_study` -> :class:`ValidationReport`: KS tables per set size (300...10000) vs the
   radial and the exact real descriptors, a held-out check, dependence checks and a comparison of
-  copula / marginal variants with the best one named; ``to_json``, ``to_csv``, ``summary_rows``.
+  copula / marginal / generator-option variants with the best one named and the variants that
+  tie with it within the seed-to-seed spread; ``to_json``, ``to_csv``, ``summary_rows``.
 """
 
 from ._ks import (
@@ -24,6 +25,8 @@ from ._ks import (
 from ._report import (
     DEFAULT_SIZES,
     DEFAULT_VARIANTS,
+    RECOMMENDED_OPTIONS,
+    VARIANT_OPTIONS,
     HeldoutCheck,
     ValidationReport,
     VariantScore,
@@ -49,4 +52,6 @@ __all__ = [
     "DEPENDENCE_DESCRIPTORS",
     "DEFAULT_SIZES",
     "DEFAULT_VARIANTS",
+    "RECOMMENDED_OPTIONS",
+    "VARIANT_OPTIONS",
 ]

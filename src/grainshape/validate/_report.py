@@ -11,8 +11,12 @@
    saw) and with the training 2/3;
 3. dependence checks: Kendall tau matrices of the first POD coefficients and of descriptor pairs
    (volume vs elongation, ...), real vs generated;
-4. a comparison of copula / marginal variants by the mean KS statistic over descriptors and sizes
-   (against the real radial descriptors), with the ``best`` variant named.
+4. a comparison of variants -- copula, marginal and generator options (``normalize``,
+   ``transform``, ``energy``, ``n_modes``) -- by the mean KS statistic over descriptors and sizes
+   (against the real radial descriptors), with the ``best`` variant named. The default and the
+   best variant are regenerated with ``spread_seeds`` independent seeds: the standard deviation
+   of the best one's score, ``best_spread``, is the noise level, and every variant within
+   ``2 * best_spread`` of the best is listed in ``ties`` (a "best" inside the noise is a tie).
 
 Every set has its own seed, derived from ``rng`` and from what the set is (its size, the variant),
 and recorded, so any set can be regenerated alone and does not change when other sizes or
@@ -26,7 +30,7 @@ import math
 import os
 import zlib
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -45,18 +49,67 @@ from ._ks import (
 )
 
 __all__ = ["ValidationReport", "VariantScore", "HeldoutCheck", "validation_study",
-           "DEFAULT_SIZES", "DEFAULT_VARIANTS", "variant_name"]
+           "DEFAULT_SIZES", "DEFAULT_VARIANTS", "VARIANT_OPTIONS", "RECOMMENDED_OPTIONS",
+           "variant_name"]
 
 DEFAULT_SIZES = (300, 500, 800, 1000, 2000, 10000)
+#: Options of the generators of the size/shape and truncation variants (see docs/generator.md).
+SIZE_SHAPE = {"normalize": "mean_radius"}
+RECOMMENDED_OPTIONS = {"normalize": "mean_radius", "transform": "log", "energy": 0.98}
 DEFAULT_VARIANTS = tuple((c, m) for c in ("gaussian", "student-t", "independent")
-                         for m in ("exact", "interpolated", "kde")) + (("normal", "exact"),)
+                         for m in ("exact", "interpolated", "kde")) + (("normal", "exact"),) + (
+    ("gaussian", "exact", {"energy": 0.99}),
+    ("gaussian", "exact", {"transform": "log"}),
+    ("gaussian", "exact", dict(SIZE_SHAPE)),
+    ("gaussian", "exact", {**SIZE_SHAPE, "energy": 0.99}),
+    ("gaussian", "exact", {**SIZE_SHAPE, "transform": "log", "energy": 0.99}),
+    ("gaussian", "exact", dict(RECOMMENDED_OPTIONS)),
+)
+#: Generator options a variant may set (keyword options of GrainGenerator).
+VARIANT_OPTIONS = ("n_modes", "energy", "normalize", "transform", "radius_floor")
 _CSV_FIELDS = ("check", "set", "descriptor", "statistic", "pvalue", "n_real", "n_other",
                "real_median", "other_median")
 
 
-def variant_name(copula: str, marginal: str) -> str:
-    """``"gaussian/exact"``...; ``"normal"`` for the multivariate normal (no marginals)."""
-    return "normal" if copula == "normal" else f"{copula}/{marginal}"
+def variant_name(copula: str, marginal: str, options: dict | None = None) -> str:
+    """``"gaussian/exact"``...; ``"normal"`` for the multivariate normal (no marginals).
+
+    Generator options follow in brackets, in a fixed order:
+    ``"gaussian/exact [mean_radius, log, energy=0.98]"``.
+    """
+    base = "normal" if copula == "normal" else f"{copula}/{marginal}"
+    options = dict(options or {})
+    parts = []
+    if options.get("normalize") is not None:
+        parts.append(str(options["normalize"]))
+    if options.get("transform", "linear") != "linear":
+        parts.append(str(options["transform"]))
+    for key in ("energy", "n_modes", "radius_floor"):
+        if options.get(key) is not None:
+            parts.append(f"{key}={options[key]:g}")
+    return f"{base} [{', '.join(parts)}]" if parts else base
+
+
+def _check_variants(variants) -> tuple[tuple[str, str, dict], ...]:
+    try:
+        items = tuple(tuple(v) if not isinstance(v, str) else (v,) for v in variants)
+    except TypeError:
+        raise ParameterError(f"`variants` must be (copula, marginal) pairs or (copula, marginal, "
+                             f"options) triples, got {variants!r}") from None
+    out = []
+    for v in items:
+        if len(v) not in (2, 3) or (len(v) == 3 and not isinstance(v[2], dict)):
+            raise ParameterError(f"`variants` must be (copula, marginal) pairs or (copula, "
+                                 f"marginal, options) triples, got {variants!r}")
+        options = dict(v[2]) if len(v) == 3 else {}
+        unknown = sorted(set(options) - set(VARIANT_OPTIONS))
+        if unknown:
+            raise ParameterError(f"`variants` options must be among {VARIANT_OPTIONS}, got "
+                                 f"{unknown} in {v!r}")
+        out.append((str(v[0]), str(v[1]), options))
+    if not out:
+        raise ParameterError(f"`variants` must hold at least one variant, got {variants!r}")
+    return tuple(out)
 
 
 def _clean(obj):
@@ -89,6 +142,14 @@ class VariantScore:
         Of the largest set.
     tables : dict of int to KSTable
         Per set size, generated vs real radial descriptors.
+    options : dict
+        Generator options of the variant (``normalize``, ``transform``, ``energy``...).
+    n_modes : int
+        Modes generated (chosen by ``energy`` when given).
+    seed_statistics : tuple of float
+        Mean KS statistic of each replicate set (independent seeds; the first is
+        ``mean_statistic``). More than one only for the variants replicated to measure the
+        seed-to-seed spread (see :func:`validation_study`).
     """
 
     name: str
@@ -99,11 +160,22 @@ class VariantScore:
     min_pvalue: float
     rejection_rate: float
     tables: dict = field(default_factory=dict)
+    options: dict = field(default_factory=dict)
+    n_modes: int = 0
+    seed_statistics: tuple = ()
+
+    @property
+    def spread(self) -> float:
+        """Standard deviation of :attr:`seed_statistics` (NaN with fewer than 2 replicates)."""
+        s = np.asarray(self.seed_statistics, dtype=float)
+        return float(np.std(s, ddof=1)) if len(s) >= 2 else float("nan")
 
     def to_dict(self) -> dict:
         return {"name": self.name, "copula": self.copula, "marginal": self.marginal,
+                "options": dict(self.options), "n_modes": self.n_modes,
                 "mean_statistic": self.mean_statistic, "max_statistic": self.max_statistic,
                 "min_pvalue": self.min_pvalue, "rejection_rate": self.rejection_rate,
+                "seed_statistics": list(self.seed_statistics), "spread": self.spread,
                 "tables": {str(k): t.to_dict() for k, t in self.tables.items()}}
 
 
@@ -164,6 +236,12 @@ class ValidationReport:
     variants : tuple of VariantScore
     best : str
         Name of the variant with the lowest mean KS statistic.
+    ties : tuple of str
+        Variants whose mean KS statistic is within ``2 * best_spread`` of the best one's (the
+        best included): their ranking is within the seed-to-seed noise, call them a tie.
+    best_spread : float
+        Seed-to-seed standard deviation of the best variant's mean KS statistic (NaN when
+        ``spread_seeds < 2``).
     settings : dict
         n_real, n_modes, descriptors, variant sizes, seed, radius floor...
     """
@@ -180,6 +258,8 @@ class ValidationReport:
     variants: tuple[VariantScore, ...]
     best: str
     settings: dict = field(default_factory=dict)
+    ties: tuple[str, ...] = ()
+    best_spread: float = float("nan")
 
     def to_dict(self) -> dict:
         return _clean({
@@ -192,6 +272,7 @@ class ValidationReport:
             "coefficient_dependence": self.coefficient_dependence.to_dict(),
             "descriptor_dependence": self.descriptor_dependence.to_dict(),
             "variants": [v.to_dict() for v in self.variants], "best": self.best,
+            "ties": list(self.ties), "best_spread": self.best_spread,
             "settings": self.settings,
         })
 
@@ -228,7 +309,9 @@ class ValidationReport:
                              "statistic": value, "pvalue": None, "n_real": dep.n_real,
                              "n_other": dep.n_other, "real_median": None, "other_median": None})
         for v in self.variants:
-            rows.append({"check": "variant" + (" (best)" if v.name == self.best else ""),
+            mark = (" (best)" if v.name == self.best
+                    else " (tie with best)" if v.name in self.ties else "")
+            rows.append({"check": "variant" + mark,
                          "set": v.name, "descriptor": "mean KS statistic",
                          "statistic": v.mean_statistic, "pvalue": v.min_pvalue, "n_real": None,
                          "n_other": None, "real_median": None, "other_median": None})
@@ -268,10 +351,11 @@ def _subset(dataset, index: np.ndarray) -> SimpleNamespace:
 
 
 def validation_study(dataset, model=None, *, sizes: Sequence[int] = DEFAULT_SIZES,
-                     variants: Sequence[tuple[str, str]] = DEFAULT_VARIANTS,
+                     variants: Sequence[tuple] = DEFAULT_VARIANTS,
                      variant_sizes: Sequence[int] = (500, 2000),
                      copula: str = "gaussian", marginal: str = "exact",
                      n_modes: int | None = None, radius_floor: float | None = None,
+                     generator_options: dict | None = None, spread_seeds: int = 3,
                      descriptors: Sequence[str] = DEFAULT_DESCRIPTORS,
                      heldout_size: int | None = 1000, heldout_fraction: float = 1.0 / 3.0,
                      n_dependence_modes: int = 8, rng=0,
@@ -286,12 +370,22 @@ def validation_study(dataset, model=None, *, sizes: Sequence[int] = DEFAULT_SIZE
         Fitted on ``dataset`` (default: ``ShapeModel().fit(dataset)``).
     sizes : sequence of int
         Sizes of the sets of the default generator (``copula``, ``marginal``).
-    variants : sequence of (copula, marginal)
+    variants : sequence of (copula, marginal) or (copula, marginal, options)
         Variants compared; each generates ``max(variant_sizes)`` grains whose prefixes give the
         smaller sizes (the stream property of :class:`~grainshape.generate.GrainGenerator`).
+        ``options``: keyword options of ``GrainGenerator`` (:data:`VARIANT_OPTIONS`), e.g.
+        ``{"normalize": "mean_radius", "transform": "log", "energy": 0.99}``.
     variant_sizes : sequence of int
     copula, marginal, n_modes, radius_floor
-        Settings of the default generator (``n_modes`` and ``radius_floor`` apply to all).
+        Settings of the default generator (``n_modes`` and ``radius_floor`` apply to all
+        variants that do not set ``n_modes`` / ``energy`` / ``radius_floor`` themselves).
+    generator_options : dict, optional
+        More options of the default generator (and of the held-out check), as for a variant.
+        Default: none, the paper's method.
+    spread_seeds : int
+        The best variant and the default one are regenerated with this many independent seeds
+        in all; the standard deviation of the best one's score, ``best_spread``, decides which
+        variants tie with it (``ties``). 1: no replicates, no tie detection.
     descriptors : sequence of str
         Descriptors of the KS tables (those of ``grainshape.geometry`` tables).
     heldout_size : int or None
@@ -315,9 +409,11 @@ def validation_study(dataset, model=None, *, sizes: Sequence[int] = DEFAULT_SIZE
 
     sizes = _check_sizes(sizes, "sizes")
     variant_sizes = _check_sizes(variant_sizes, "variant_sizes")
-    variants = tuple(tuple(v) for v in variants)
-    if not variants or any(len(v) != 2 for v in variants):
-        raise ParameterError(f"`variants` must be (copula, marginal) pairs, got {variants!r}")
+    variants = _check_variants(variants)
+    (_, _, default_options), = _check_variants([(copula, marginal, dict(generator_options or {}))])
+    if (isinstance(spread_seeds, bool) or not isinstance(spread_seeds, int | np.integer)
+            or spread_seeds < 1):
+        raise ParameterError(f"`spread_seeds` must be a positive integer, got {spread_seeds!r}")
     if heldout_size is not None:
         heldout_size = _check_sizes([heldout_size], "heldout_size")[0]
     if not (isinstance(heldout_fraction, float | int) and 0.0 < heldout_fraction < 1.0):
@@ -333,7 +429,13 @@ def validation_study(dataset, model=None, *, sizes: Sequence[int] = DEFAULT_SIZE
                              f"{len(model.coefficients_)} grains x {model.modes_.shape[1]} "
                              f"directions, the dataset {radii.shape}")
     ds = dataset.directions
-    real_radial = radial_properties(radii, ds).table()
+    # Only the descriptors asked for (and those of the dependence check) are computed.
+    needed = tuple(dict.fromkeys((*descriptors, *DEPENDENCE_DESCRIPTORS)))
+
+    def measure(r: np.ndarray) -> dict:
+        return radial_properties(r, ds, descriptors=needed).table()
+
+    real_radial = measure(radii)
     props = dict(getattr(dataset, "properties", {}) or {})
     # Exact properties the dataset really has (a descriptor left NaN, unknown, is skipped).
     exact_desc = tuple(d for d in descriptors if d in props
@@ -349,15 +451,25 @@ def validation_study(dataset, model=None, *, sizes: Sequence[int] = DEFAULT_SIZE
     def wrap(items):
         return progress(items) if progress is not None else items
 
+    def options_for(opts: dict, k_max: int | None = None) -> dict:
+        """Study-wide n_modes / radius_floor unless the variant sets its own."""
+        out = {"n_modes": n_modes, "radius_floor": radius_floor}
+        if "energy" in opts:
+            out.pop("n_modes")
+        out.update(opts)
+        if k_max is not None and out.get("n_modes") is not None:
+            out["n_modes"] = min(out["n_modes"], k_max)
+        return out
+
     # 1. Default generator, one independent set per size.
-    default = GrainGenerator(model, copula=copula, marginal=marginal, n_modes=n_modes,
-                             radius_floor=radius_floor).fit()
+    default = GrainGenerator(model, copula=copula, marginal=marginal,
+                             **options_for(default_options)).fit()
     radial, exact, rates, seeds = {}, {}, {}, {}
     largest = None
     for size in wrap(sizes):
         s = seed("size", size)
         g = default.sample(size, s)
-        table = radial_properties(g.radii, ds).table()
+        table = measure(g.radii)
         seeds[size], rates[size] = s, g.rejection_rate
         radial[size] = ks_table(real_radial, table, descriptors=descriptors,
                                 label=f"generated {size} vs real radial")
@@ -381,10 +493,9 @@ def validation_study(dataset, model=None, *, sizes: Sequence[int] = DEFAULT_SIZE
         sub_model = ShapeModel(centered=getattr(model, "centered", True)).fit(_subset(dataset, train))
         k_sub = sub_model.coefficients_.shape[1]
         sub_gen = GrainGenerator(sub_model, copula=copula, marginal=marginal,
-                                 n_modes=None if n_modes is None else min(n_modes, k_sub),
-                                 radius_floor=radius_floor).fit()
+                                 **options_for(default_options, k_sub)).fit()
         s = seed("held-out", heldout_size)
-        table = radial_properties(sub_gen.sample(heldout_size, s).radii, ds).table()
+        table = measure(sub_gen.sample(heldout_size, s).radii)
         pick = {k: np.asarray(v) for k, v in real_radial.items()}
         real_test = {k: v[test] for k, v in pick.items()}
         real_train = {k: v[train] for k, v in pick.items()}
@@ -409,32 +520,53 @@ def validation_study(dataset, model=None, *, sizes: Sequence[int] = DEFAULT_SIZE
     desc_dep = descriptor_dependence(real_radial, t_big, descriptors=dep_desc,
                                      label="descriptors (radial meshes)")
 
-    # 4. Variants.
-    scores = []
+    # 4. Variants, each on its own seed; then replicates of the default and the best variants
+    #    measure the seed-to-seed spread of the score, which decides what counts as a tie.
     top = max(variant_sizes)
-    for cop, marg in wrap(variants):
-        gen = GrainGenerator(model, copula=cop, marginal=marg, n_modes=n_modes,
-                             radius_floor=radius_floor).fit()
-        g = gen.sample(top, seed("variant", variant_name(cop, marg), top))
-        table = radial_properties(g.radii, ds).table()
+
+    def score(cop: str, marg: str, opts: dict, replicate: int = 0):
+        gen = GrainGenerator(model, copula=cop, marginal=marg, **options_for(opts)).fit()
+        name = variant_name(cop, marg, opts)
+        keys = ("variant", name, top) + (("replicate", replicate) if replicate else ())
+        g = gen.sample(top, seed(*keys))
+        table = measure(g.radii)
         tables = {size: ks_table(real_radial, {k: v[:size] for k, v in table.items()},
-                                 descriptors=descriptors,
-                                 label=f"{variant_name(cop, marg)} {size} vs real radial")
+                                 descriptors=descriptors, label=f"{name} {size} vs real radial")
                   for size in variant_sizes}
         stats_all = [r.statistic for t in tables.values() for r in t.rows]
+        return gen, g, tables, stats_all
+
+    scores = []
+    for cop, marg, opts in wrap(variants):
+        gen, g, tables, stats_all = score(cop, marg, opts)
         scores.append(VariantScore(
-            name=variant_name(cop, marg), copula=cop, marginal=marg,
+            name=variant_name(cop, marg, opts), copula=cop, marginal=marg,
             mean_statistic=float(np.mean(stats_all)), max_statistic=float(np.max(stats_all)),
             min_pvalue=float(min(t.min_pvalue for t in tables.values())),
-            rejection_rate=g.rejection_rate, tables=tables))
-    best = min(scores, key=lambda v: v.mean_statistic).name
+            rejection_rate=g.rejection_rate, tables=tables, options=dict(opts),
+            n_modes=gen.n_modes, seed_statistics=(float(np.mean(stats_all)),)))
+    best_score = min(scores, key=lambda v: v.mean_statistic)
+    best = best_score.name
+    default_name = variant_name(copula, marginal, default_options)
+    for i, v in enumerate(scores):
+        if spread_seeds < 2 or v.name not in (best, default_name):
+            continue
+        extra = tuple(float(np.mean(score(v.copula, v.marginal, v.options, r)[3]))
+                      for r in range(1, spread_seeds))
+        scores[i] = replace(v, seed_statistics=v.seed_statistics + extra)
+    best_score = next(v for v in scores if v.name == best)
+    best_spread = best_score.spread
+    ties = ((best,) if not np.isfinite(best_spread) else
+            tuple(v.name for v in scores
+                  if v.mean_statistic <= best_score.mean_statistic + 2.0 * best_spread))
 
     settings = {"n_real": int(len(radii)), "n_modes": default.n_modes,
+                "generator_options": dict(default_options), "spread_seeds": int(spread_seeds),
                 "radius_floor": default.radius_floor_, "descriptors": list(descriptors),
                 "exact_descriptors": list(exact_desc), "variant_sizes": list(variant_sizes),
                 "seed": rng if isinstance(rng, int) else None, "unit": getattr(model, "unit_", "")}
-    return ValidationReport(sizes=sizes, default_variant=variant_name(copula, marginal),
+    return ValidationReport(sizes=sizes, default_variant=default_name,
                             radial=radial, exact=exact, rejection_rates=rates, seeds=seeds,
                             heldout=heldout, coefficient_dependence=coef_dep,
                             descriptor_dependence=desc_dep, variants=tuple(scores), best=best,
-                            settings=settings)
+                            settings=settings, ties=ties, best_spread=best_spread)
