@@ -245,19 +245,26 @@ def _direction_arrays(directions, m: int):
     return d, f.astype(np.int64), w
 
 
-def _check_radii(radii) -> np.ndarray:
+def _check_radii(radii, *, values: bool = True) -> np.ndarray:
     r = np.asarray(radii, dtype=np.float64)
     if r.ndim == 1:
         r = r[None]
     if r.ndim != 2 or r.shape[0] == 0 or r.shape[1] < 4:
         raise ParameterError(f"`radii` must be a (G, M) array with G >= 1 and M >= 4, got "
                              f"shape {np.shape(radii)}")
-    if not (r.min() > 0 and np.isfinite(r.max())):        # no (G, M) temporaries
+    if values:
+        _check_radii_values(r, r)
+    return r
+
+
+def _check_radii_values(block: np.ndarray, r: np.ndarray) -> None:
+    """ParameterError unless ``block`` (a part of ``r``) is finite and positive; the message
+    counts the bad values of all of ``r``. No (G, M) temporaries when all is well."""
+    if not (block.min() > 0 and np.isfinite(block.max())):
         finite = np.isfinite(r)
         raise ParameterError(
             f"`radii` must be finite and positive, got {np.count_nonzero(~finite)} non-finite "
             f"and {np.count_nonzero(finite & (r <= 0))} non-positive values")
-    return r
 
 
 def _selection(names) -> tuple[str, ...]:
@@ -340,7 +347,7 @@ def radial_properties(radii: np.ndarray, directions, *, descriptors="all", jobs:
     """
     from . import _radial
 
-    r = _check_radii(radii)
+    r = _check_radii(radii, values=False)          # values: block by block, below
     d, f, w = _direction_arrays(directions, r.shape[1])
     chosen = _selection(descriptors)
     jobs = _check_jobs(jobs)
@@ -356,11 +363,17 @@ def radial_properties(radii: np.ndarray, directions, *, descriptors="all", jobs:
     volume, area = nan.copy(), nan.copy()
     extents = np.full((n, 3), np.nan)
     convex = np.zeros(n, dtype=bool)
-    if need_volume or need_area or need_extents or need_hull:
-        size = min(n, max(1, _RADIAL_CHUNK // max(len(f), r.shape[1])))
-        kernels = {size: _radial.Kernel(top, size)}
-        for sl in _chunks(n, size):
-            rt = np.ascontiguousarray(r[sl].T)
+    mean_radius = nan.copy()
+    need_mesh = need_volume or need_area or need_extents or need_hull
+    size = min(n, max(1, _RADIAL_CHUNK // max(len(f), r.shape[1])))
+    kernels = {size: _radial.Kernel(top, size)} if need_mesh else {}
+    weights = w / w.sum()
+    for sl in _chunks(n, size):
+        rt = np.ascontiguousarray(r[sl].T)                           # (M, g), in cache now
+        _check_radii_values(rt, r)
+        if "mean_radius" in want:
+            mean_radius[sl] = weights @ rt
+        if need_mesh:
             g = sl.stop - sl.start
             kernel = kernels.get(g) or kernels.setdefault(g, _radial.Kernel(top, g))
             part = kernel.measure(rt, volume=need_volume, area=need_area,
@@ -380,7 +393,6 @@ def radial_properties(radii: np.ndarray, directions, *, descriptors="all", jobs:
         todo = np.flatnonzero(~convex)
         if len(todo):
             hull[todo] = _hull_volumes_of(r, top, todo, jobs, progress)
-    mean_radius = r @ w / w.sum() if "mean_radius" in want else nan
     return _assemble(volume, area, extents, hull, mean_radius, chosen)
 
 

@@ -66,11 +66,11 @@ class Topology:
         ``det(d_a, d_b, d_c)``.
     cross : (F, 3, 3) float64 array
         ``cross[f, :, 0] = d_b x d_c``, ``[:, :, 1] = d_c x d_a``, ``[:, :, 2] = d_a x d_b``.
-    first : (3, 3, F) float64 array
-        ``first[k] = d_k^T`` for corner ``k`` (transposed corner directions).
-    second : (6, 6, F) float64 array
-        Coefficients of the six products ``r_a^2, r_b^2, r_c^2, r_a r_b, r_a r_c, r_b r_c`` in
-        ``120 ∫ x x^T dV / J`` (rows: the products; columns xx yy zz xy xz yz).
+    first : (3, 3F) float64 array
+        ``[d_a^T, d_b^T, d_c^T]``: ``24 ∫ x dV = first @ [J r_a; J r_b; J r_c]``.
+    second : (6, 6F) float64 array
+        Coefficients of the six products ``r_a^2, r_b^2, r_c^2, r_a r_b, r_a r_c, r_b r_c``
+        (blocks of ``F`` columns) in ``120 ∫ x x^T dV / J`` (rows xx yy zz xy xz yz).
     edges : (E, 4) int64 array
         Each undirected edge once: ``(a, b, c, e)`` with faces ``(a, b, c)`` and ``(b, a, e)``.
     edge_det : (E, 4) float64 array
@@ -140,7 +140,7 @@ def _build_topology(directions: np.ndarray, faces: np.ndarray) -> Topology:
     det = np.einsum("ij,ij->i", da, c_bc)
     cross = np.stack([c_bc, c_ca, c_ab], axis=2)
     corners = (da, db, dc)
-    first = np.stack([x.T for x in corners])
+    first = np.ascontiguousarray(np.concatenate([x.T for x in corners], axis=1))   # (3, 3F)
     second = np.empty((6, 6, len(faces)))
     for row, (k, h) in enumerate(_PAIRS):
         u, v = corners[k], corners[h]
@@ -149,6 +149,7 @@ def _build_topology(directions: np.ndarray, faces: np.ndarray) -> Topology:
                 second[row, col] = 2.0 * u[:, p] * u[:, q]
             else:
                 second[row, col] = u[:, p] * v[:, q] + v[:, p] * u[:, q]
+    second = np.ascontiguousarray(second.transpose(1, 0, 2).reshape(6, 6 * len(faces)))
     edges, manifold = _edges(faces, len(d))
     ea, eb, ec, ee = (d[edges[:, k]] for k in range(4))
     edge_det = np.stack([_det3(eb, ec, ee), _det3(ea, ec, ee), _det3(ea, eb, ee),
@@ -219,7 +220,7 @@ class Kernel:
         np.take(rt, f[:, 2], axis=0, out=rc, mode="clip")
         pr = self._products
         np.multiply(ra, rb, out=pr[:, 2])
-        if area or extents:
+        if area:
             np.multiply(rb, rc, out=pr[:, 0])
             np.multiply(rc, ra, out=pr[:, 1])
         if volume or extents:
@@ -241,22 +242,22 @@ class Kernel:
     def _extents(self, rt: np.ndarray, volume: np.ndarray) -> np.ndarray:
         top = self.top
         nf, _, m = self._sizes
-        ra, rb, rc, j, t = self._face
-        pr = self._products
+        ra, rb, rc, j, _ = self._face
         if self._jr is None:
-            self._jr = np.empty((3, nf, self.g))
+            self._jr = np.empty((9, nf, self.g))
             self._proj = np.empty((self.g, 3, m))
         jr = self._jr
         for k, r in enumerate((ra, rb, rc)):
             np.multiply(j, r, out=jr[k])                             # J r_k
-        m1 = (top.first[0] @ jr[0] + top.first[1] @ jr[1] + top.first[2] @ jr[2]) / 24.0
-        m2 = np.zeros((6, self.g))
         # J r_a^2, J r_b^2, J r_c^2, J r_a r_b, J r_a r_c, J r_b r_c (order of _PAIRS)
-        for k, (x, y) in enumerate(((jr[0], ra), (jr[1], rb), (jr[2], rc), (j, pr[:, 2]),
-                                    (j, pr[:, 1]), (j, pr[:, 0]))):
-            np.multiply(x, y, out=t)
-            m2 += top.second[k] @ t
-        m2 /= 120.0
+        for k, (x, y) in enumerate(((0, ra), (1, rb), (2, rc), (0, rb), (0, rc), (1, rc)),
+                                   start=3):
+            np.multiply(jr[x], y, out=jr[k])
+        # products of (3 or 6, F) blocks by (F, g) terms: one large (6, 6F) @ (6F, g) product
+        # would be faster in principle, but OpenBLAS then starts threads, which cost far more
+        # than they save on a busy machine (measured: 5 ms instead of 6 x 0.06 ms)
+        m1 = sum(top.first[:, k * nf:(k + 1) * nf] @ jr[k] for k in range(3)) / 24.0
+        m2 = sum(top.second[:, k * nf:(k + 1) * nf] @ jr[3 + k] for k in range(6)) / 120.0
         cov = np.empty((self.g, 3, 3))
         for col, (p, q) in enumerate(_PAIRS):
             cov[:, p, q] = cov[:, q, p] = m2[col] - m1[p] * m1[q] / volume
