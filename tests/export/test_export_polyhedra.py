@@ -277,3 +277,21 @@ def test_two_worker_processes_give_the_serial_result(stones5):
         assert a.notes == b.notes
     for key, value in rep1.table().items():
         np.testing.assert_array_equal(value, rep2.table()[key])
+
+
+def test_fast_deviation_paths_agree_with_the_brute_force(stones5):
+    from grainshape.export._polyhedra import _deviation, _points_to_surface
+
+    for mesh in stones5[:3]:
+        for red in (convex_hull(mesh), reduce_vertices(mesh, 24)):
+            brute = max(_points_to_surface(mesh.vertices, red.triangles).max(),
+                        _points_to_surface(red.vertices, mesh.triangles).max())
+            assert _deviation(mesh, red, b_convex=True) == pytest.approx(brute, rel=1e-12)
+            assert surface_deviation(mesh, red) == pytest.approx(brute, rel=1e-12)
+        # the stone's vertices are inside its hull up to Qhull's roundoff (points it merged as
+        # coplanar may sit ~1e-7 beyond a nearly flat edge): agreement to 1e-6 of the size
+        size = np.ptp(mesh.vertices, axis=0).max()
+        np.testing.assert_allclose(
+            _points_to_surface(mesh.vertices, convex_hull(mesh).triangles, convex=True),
+            _points_to_surface(mesh.vertices, convex_hull(mesh).triangles), rtol=0,
+            atol=1e-6 * size)

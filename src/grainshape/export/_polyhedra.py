@@ -394,13 +394,53 @@ def _point_triangle_distance(p: np.ndarray, tri: np.ndarray) -> np.ndarray:
     return np.sqrt(np.maximum(best2, 0.0))
 
 
-def _points_to_surface(points: np.ndarray, triangles: np.ndarray) -> np.ndarray:
-    """(P,) distance of each point to the nearest triangle, in chunks of bounded memory."""
+def _points_to_surface(points: np.ndarray, triangles: np.ndarray, *,
+                       convex: bool = False) -> np.ndarray:
+    """(P,) distance of each point to the nearest triangle, in chunks of bounded memory.
+
+    With ``convex=True`` (the triangles bound a convex polyhedron, outward) the distance of a
+    point inside is its smallest distance to a facet plane (exact for a convex body), so only
+    the points outside go through the point-triangle computation.
+    """
     out = np.empty(len(points))
+    todo = np.ones(len(points), dtype=bool)
+    if convex and len(points):
+        a = triangles[:, 0]
+        n = np.cross(triangles[:, 1] - a, triangles[:, 2] - a)
+        length = np.linalg.norm(n, axis=1)
+        good = length > 0
+        n = n[good] / length[good, None]
+        signed = points @ n.T - np.einsum("ij,ij->i", n, a[good])
+        worst = signed.max(axis=1)
+        scale = np.abs(points).max() + np.abs(triangles).max()
+        inside = worst <= 1e-12 * scale
+        out[inside] = np.maximum(-worst[inside], 0.0)
+        todo = ~inside
+    idx = np.flatnonzero(todo)
     step = max(1, (1 << 19) // max(1, len(triangles)))  # (P, F) temporaries of ~4 MB each
-    for i in range(0, len(points), step):
-        out[i:i + step] = _point_triangle_distance(points[i:i + step], triangles).min(axis=1)
+    for i in range(0, len(idx), step):
+        sel = idx[i:i + step]
+        out[sel] = _point_triangle_distance(points[sel], triangles).min(axis=1)
     return out
+
+
+def _shared_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(len(a),) bool: which rows of ``a`` (float coordinates) are exactly rows of ``b``."""
+    if len(a) == 0 or len(b) == 0:
+        return np.zeros(len(a), dtype=bool)
+    view = np.dtype((np.void, a.dtype.itemsize * 3))
+    return np.isin(np.ascontiguousarray(a).view(view).ravel(),
+                   np.ascontiguousarray(b).view(view).ravel())
+
+
+def _deviation(a: TriangleMesh, b: TriangleMesh, *, b_convex: bool = False) -> float:
+    """:func:`surface_deviation`, skipping the points that are vertices of the other surface
+    (distance 0) and using the facet planes for points inside a convex ``b``."""
+    pa = a.vertices[~_shared_rows(a.vertices, b.vertices)]
+    pb = b.vertices[~_shared_rows(b.vertices, a.vertices)]
+    da = _points_to_surface(pa, b.triangles, convex=b_convex).max(initial=0.0)
+    db = _points_to_surface(pb, a.triangles).max(initial=0.0)
+    return float(max(da, db))
 
 
 def surface_deviation(a: TriangleMesh, b: TriangleMesh) -> float:
@@ -411,8 +451,7 @@ def surface_deviation(a: TriangleMesh, b: TriangleMesh) -> float:
     interiors), so it is a lower bound of the Hausdorff distance that equals it when the farthest
     points are vertices (always the case for a hull reduction, whose removed vertices stick out).
     """
-    return float(max(_points_to_surface(a.vertices, b.triangles).max(),
-                     _points_to_surface(b.vertices, a.triangles).max()))
+    return _deviation(a, b)
 
 
 @dataclass(frozen=True, eq=False)
@@ -503,7 +542,7 @@ def _prepare_one(mesh: TriangleMesh, *, convex: bool, max_vertices: int | None,
         out, used = mesh, "none"
     vb, ab, _ = volume_area_centroid(mesh.vertices, mesh.faces)
     va, aa, _ = volume_area_centroid(out.vertices, out.faces)
-    dev = 0.0 if out is mesh else surface_deviation(mesh, out)
+    dev = 0.0 if out is mesh else _deviation(mesh, out, b_convex=used.startswith("hull"))
     return out, used, (vb, ab, va, aa, dev)
 
 
