@@ -90,7 +90,17 @@ def main(argv=None) -> int:
     else:
         before[10_000] = (t_ref1 * 10, c_ref1 * 10, " extrap.")
 
-    rows = []
+    def shared_vam(r):
+        from grainshape.geometry import shared_mass_properties
+
+        mp = shared_mass_properties(r[:, :, None] * ds.directions[None], ds.faces)
+        return mp.volume, mp.area, r @ ds.weights / ds.weights.sum()
+
+    cells = []
+    for n in (1000, 10_000):
+        shared_vam(radii[n][:50])
+        cells.append(_fmt(*_timed(lambda n=n: shared_vam(radii[n]), repeats)[:2]))
+    rows = [("before: V, A, Rm by shared_mass_properties", cells)]
     results = {}
     for label, sel in GROUPS.items():
         cells = []

@@ -11,6 +11,9 @@ Definitions of every quantity: docs/architecture.md, "Definitions" and "Principa
 * :func:`descriptors` / :func:`radial_properties` -> :class:`ShapeDescriptors`: volume, area,
   equivalent diameter, extents L >= I >= S, elongation, flatness, sphericity, convexity, mean
   radius, as one array per descriptor; :meth:`ShapeDescriptors.table`.
+  ``radial_properties(radii, directions, descriptors=...)`` computes a subset (e.g.
+  ``"basic"`` = :data:`BASIC_DESCRIPTORS`: volume, area, mean radius, equivalent diameter,
+  sphericity, without frames or hulls); the others are NaN and absent from ``table()``.
 """
 
 from ._descriptors import (
