@@ -216,3 +216,22 @@ def test_worker_processes_give_the_same_hulls(stone_radii, monkeypatch):
     one = radial_properties(radii, ds, descriptors="convexity")
     np.testing.assert_array_equal(two.convexity, one.convexity)
     assert len(seen) == 4
+
+
+@settings(max_examples=10, deadline=None)
+@given(q=st.lists(st.floats(-1, 1), min_size=4, max_size=4).filter(
+    lambda q: np.linalg.norm(q) > 0.1), mirror=st.booleans())
+def test_rotated_or_mirrored_directions(stone_radii, shapes, q, mirror):
+    """The same radii on rotated (or mirrored, faces reversed) directions describe the rotated
+    (mirrored) grains: every descriptor is unchanged."""
+    from types import SimpleNamespace
+
+    radii, ds = stone_radii
+    rot = shapes.rotation_from_quaternion(q)
+    if mirror:
+        rot = rot @ np.diag([1.0, 1.0, -1.0])
+    moved = SimpleNamespace(directions=ds.directions @ rot.T,
+                            faces=ds.faces[:, ::-1] if mirror else ds.faces, weights=ds.weights)
+    got = radial_properties(radii[:12], moved).table()
+    ref = radial_properties(radii[:12], ds).table()
+    assert_tables_close(got, ref, rtol=1e-11)
