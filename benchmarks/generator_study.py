@@ -9,13 +9,17 @@ Prints
   3. dependence checks (Kendall tau of the first 8 POD coefficients, of descriptor pairs);
   4. the copula / marginal variants ranked by mean KS statistic, and the best one;
   5. the KS p-values of 1000 generated grains against the number of generated modes;
-  6. sampling throughput (radii only, no descriptors) and the streaming check.
+  6. sampling throughput (radii only, no descriptors) and the streaming check;
+  7. the generator options (energy threshold, log radii, size/shape separation, the recommended
+     setting): KS p-values per descriptor at 1000 and 10000 grains, mean KS statistic, Kendall gap
+     of the descriptor pairs, a held-out check -- the table of docs/generator.md.
 
 Usage::
 
     .venv/bin/python benchmarks/generator_study.py            # full study, a few minutes
     .venv/bin/python benchmarks/generator_study.py --quick    # smaller sets, under a minute
     .venv/bin/python benchmarks/generator_study.py --json out.json --csv out.csv
+    .venv/bin/python benchmarks/generator_study.py --options-only   # only table 7, ~10 minutes
 """
 
 from __future__ import annotations
@@ -38,6 +42,75 @@ def _table(headers, rows, fmt=None):
         print("  ".join(v.rjust(w) for v, w in zip(c, widths, strict=True)))
 
 
+OPTION_VARIANTS = (
+    ("paper (default)", {}),
+    ("energy=0.99", {"energy": 0.99}),
+    ("log", {"transform": "log"}),
+    ("log, energy=0.99", {"transform": "log", "energy": 0.99}),
+    ("mean_radius", {"normalize": "mean_radius"}),
+    ("mean_radius, energy=0.99", {"normalize": "mean_radius", "energy": 0.99}),
+    ("mean_radius, log", {"normalize": "mean_radius", "transform": "log"}),
+    ("mean_radius, log, energy=0.99", {"normalize": "mean_radius", "transform": "log", "energy": 0.99}),
+    ("mean_radius, log, energy=0.975 (rec.)", "recommended"),
+    ("mean_radius, log, energy=0.95", {"normalize": "mean_radius", "transform": "log", "energy": 0.95}),
+)
+
+
+def options_table(dataset, model, *, quick: bool, seed: int) -> None:
+    """Table 7: KS p-values of each generator option at 1000 and 10000 grains (own seeds)."""
+    from grainshape.generate import GrainGenerator
+    from grainshape.geometry import radial_properties
+    from grainshape.pod import ShapeModel
+    from grainshape.validate import RECOMMENDED_OPTIONS, descriptor_dependence, ks_table
+
+    ds = dataset.directions
+    real = radial_properties(dataset.radii, ds).table()
+    desc = ("area", "volume", "mean_radius", "sphericity", "elongation", "flatness", "convexity")
+    short = ("S", "V", "Rm", "sph", "I/L", "S/I", "conv")
+    sizes = (1000,) if quick else (1000, 10000)
+    # Held-out: every option refitted on the same 2/3 of the stones, compared with the last third.
+    perm = np.random.default_rng(seed + 99).permutation(len(dataset.radii))
+    test, train = np.sort(perm[: len(perm) // 3]), np.sort(perm[len(perm) // 3:])
+    sub = ShapeModel().fit(dataset.radii[train], weights=ds.weights)
+    real_test = {k: v[test] for k, v in real.items()}
+    real_train = {k: v[train] for k, v in real.items()}
+    ref = ks_table(real_train, real_test, descriptors=desc)
+    print(f"\n7. generator options (gaussian copula, exact marginals), KS p-values vs the "
+          f"{len(dataset.radii)} real stones (radial meshes); seeds {seed + 1}, {seed + 2}")
+    rows = []
+    for label, opts in OPTION_VARIANTS:
+        opts = dict(RECOMMENDED_OPTIONS) if opts == "recommended" else opts
+        gen = GrainGenerator(model, **opts).fit()
+        for i, n in enumerate(sizes):
+            t0 = time.perf_counter()
+            g = gen.sample(n, seed + 1 + i)
+            t = radial_properties(g.radii, ds).table()
+            ks = ks_table(real, t, descriptors=desc)
+            dep = descriptor_dependence(real, {k: v[:2000] for k, v in t.items()})
+            extra = [None, None]
+            if i == 0:
+                hgen = GrainGenerator(sub, **opts).fit()
+                ht = radial_properties(hgen.sample(1000, seed + 7).radii, ds).table()
+                hk = ks_table(real_test, ht, descriptors=desc)
+                extra = [hk.mean_statistic, hk.min_pvalue]
+            rows.append([label, gen.n_modes, n, *[ks.pvalue(d) for d in desc], ks.mean_statistic,
+                         dep.max_abs_diff, *extra, g.rejection_rate, time.perf_counter() - t0])
+    _table(["option", "k", "n", *short, "mean D", "max|dtau|", "held-out D", "held-out min p",
+            "rejected", "s"], rows,
+           {**{h: "{:.3f}" for h in short}, "mean D": "{:.3f}", "max|dtau|": "{:.2f}",
+            "held-out D": "{:.3f}", "held-out min p": "{:.3f}", "rejected": "{:.2%}",
+            "s": "{:.0f}"})
+    print(f"   held-out reference (real 2/3 vs real 1/3): mean D {ref.mean_statistic:.3f}, "
+          f"min p {ref.min_pvalue:.3f}; k = generated shape modes (of the working model)")
+    rec = GrainGenerator(model, **RECOMMENDED_OPTIONS).fit()
+    scores = []
+    for s in range(4):
+        t = radial_properties(rec.sample(2000, 500 + s).radii, ds).table()
+        scores.append(ks_table(real, t, descriptors=desc).mean_statistic)
+    print(f"   seed-to-seed spread of the recommended option's mean D at 2000 grains (4 seeds): "
+          f"{np.mean(scores):.3f} +- {np.std(scores, ddof=1):.3f}")
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--quick", action="store_true", help="smaller sets (300, 1000) and variants")
@@ -46,6 +119,9 @@ def main(argv=None) -> int:
     parser.add_argument("--csv", help="write the ValidationReport rows as CSV here")
     parser.add_argument("--stream", type=int, default=200_000,
                         help="grains streamed for the throughput / memory check")
+    parser.add_argument("--options-only", action="store_true",
+                        help="print only table 7 (the generator options)")
+    parser.add_argument("--skip-options", action="store_true", help="do not print table 7")
     args = parser.parse_args(argv)
 
     from grainshape.datasets import stones
@@ -60,6 +136,9 @@ def main(argv=None) -> int:
     model = ShapeModel().fit(dataset)
     print(f"dataset: {dataset.radii.shape[0]} stones x {dataset.radii.shape[1]} directions, "
           f"{model.coefficients_.shape[1]} POD modes, built in {time.perf_counter() - t0:.1f} s")
+    if args.options_only:
+        options_table(dataset, model, quick=args.quick, seed=args.seed)
+        return 0
     sizes = (300, 1000) if args.quick else (300, 500, 800, 1000, 2000, 10000)
     variants = (DEFAULT_VARIANTS[:1] + (("independent", "exact"), ("normal", "exact"))
                 if args.quick else DEFAULT_VARIANTS)
@@ -162,6 +241,9 @@ def main(argv=None) -> int:
     same = np.array_equal(first, one.radii[:len(first)])
     print(f"   sample_iter({args.stream}, chunk=10000): {dt:.1f} s = {total / dt:,.0f} grains/s, "
           f"peak traced memory {peak / 2**20:.0f} MiB, first chunk identical to sample(): {same}")
+
+    if not args.skip_options:
+        options_table(dataset, model, quick=args.quick, seed=args.seed)
 
     if args.json:
         report.to_json(args.json)

@@ -93,8 +93,11 @@ def test_energy_picks_the_modes_of_the_threshold(synthetic_model):
 def test_scaling_the_grains_scales_the_generated_grains(synthetic_radii, directions, make_dataset,
                                                         c, options):
     # Sizes are log-shifted by log c, shapes unchanged: same seed, same grains scaled by c.
+    # (20 modes at most: the last modes of 60 grains have nearly equal tiny eigenvalues, so
+    # round-off rotates them within their subspace.)
     base = ShapeModel().fit(make_dataset(synthetic_radii, directions))
     scaled = ShapeModel().fit(make_dataset(c * synthetic_radii, directions))
+    options = options if "energy" in options else {**options, "n_modes": 20}
     a = GrainGenerator(base, **options).fit().sample(200, 5)
     b = GrainGenerator(scaled, **options).fit().sample(200, 5)
     np.testing.assert_allclose(b.radii, c * a.radii, rtol=1e-8)

@@ -45,3 +45,23 @@ def test_stone_coefficients_keep_their_marginals_and_dependence(stone_model):
     tau_real = np.corrcoef(stats.rankdata(train[:, :8], axis=0), rowvar=False)
     tau_gen = np.corrcoef(stats.rankdata(c[:, :8], axis=0), rowvar=False)
     assert np.abs(tau_real - tau_gen).max() < 0.15
+
+
+def test_recommended_options_match_every_descriptor(stone_model):
+    """The paper's method fails convexity on the stones; the recommended options match all seven."""
+    from grainshape.validate import RECOMMENDED_OPTIONS
+
+    dataset, model = stone_model
+    real = radial_properties(dataset.radii, dataset.directions).table()
+    keys = ("area", "volume", "mean_radius", "sphericity", "elongation", "flatness", "convexity")
+    paper = radial_properties(GrainGenerator(model).fit().sample(1000, 31).radii,
+                              dataset.directions, descriptors=("convexity",)).table()
+    assert stats.ks_2samp(real["convexity"], paper["convexity"]).pvalue < 1e-3
+    assert np.median(paper["convexity"]) < np.median(real["convexity"])  # rougher grains
+    gen = GrainGenerator(model, **RECOMMENDED_OPTIONS).fit()
+    assert 40 <= gen.n_modes <= 60  # energy 0.975 of the log-shape POD
+    g = gen.sample(1000, 31)
+    assert g.rejection_rate < 0.01
+    new = radial_properties(g.radii, dataset.directions, descriptors=keys).table()
+    for key in keys:
+        assert stats.ks_2samp(real[key], new[key]).pvalue > 0.01, key

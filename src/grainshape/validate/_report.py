@@ -55,14 +55,14 @@ __all__ = ["ValidationReport", "VariantScore", "HeldoutCheck", "validation_study
 DEFAULT_SIZES = (300, 500, 800, 1000, 2000, 10000)
 #: Options of the generators of the size/shape and truncation variants (see docs/generator.md).
 SIZE_SHAPE = {"normalize": "mean_radius"}
-RECOMMENDED_OPTIONS = {"normalize": "mean_radius", "transform": "log", "energy": 0.98}
+RECOMMENDED_OPTIONS = {"normalize": "mean_radius", "transform": "log", "energy": 0.975}
 DEFAULT_VARIANTS = tuple((c, m) for c in ("gaussian", "student-t", "independent")
                          for m in ("exact", "interpolated", "kde")) + (("normal", "exact"),) + (
     ("gaussian", "exact", {"energy": 0.99}),
     ("gaussian", "exact", {"transform": "log"}),
+    ("gaussian", "exact", {"transform": "log", "energy": 0.99}),
     ("gaussian", "exact", dict(SIZE_SHAPE)),
-    ("gaussian", "exact", {**SIZE_SHAPE, "energy": 0.99}),
-    ("gaussian", "exact", {**SIZE_SHAPE, "transform": "log", "energy": 0.99}),
+    ("gaussian", "exact", {**SIZE_SHAPE, "transform": "log"}),
     ("gaussian", "exact", dict(RECOMMENDED_OPTIONS)),
 )
 #: Generator options a variant may set (keyword options of GrainGenerator).
