@@ -190,3 +190,18 @@ def test_bad_options(synthetic_model, synthetic_radii, directions, make_dataset)
     shifted = ShapeModel().fit(make_dataset(synthetic_radii - synthetic_radii.min() - 0.1, directions))
     with pytest.raises(ParameterError, match="`transform`='log' needs positive training radii, got"):
         GrainGenerator(shifted, transform="log")
+
+
+@pytest.mark.parametrize("copula", ["gaussian", "student-t", "independent", "normal"])
+def test_every_copula_with_the_options(synthetic_model, copula):
+    gen = GrainGenerator(synthetic_model, copula=copula, marginal="kde", normalize="mean_radius",
+                         transform="log", n_modes=6).fit()
+    g = gen.sample(200, 0)
+    assert gen.dependence_.dim_ == 7 and g.coefficients.shape == (200, 6)
+    assert np.all(np.isfinite(g.radii)) and g.radii.min() >= gen.radius_floor_
+    # log r = log(size) + mean + sum of 6 modes: in the span of {1, phi_1..phi_6} around the mean.
+    work = gen.work_model_
+    basis = np.vstack([np.ones(work.modes_.shape[1]), work.modes_[:6]]).T  # (M, 7)
+    target = (np.log(g.radii) - work.mean_).T  # (M, n)
+    fit, *_ = np.linalg.lstsq(basis, target, rcond=None)
+    np.testing.assert_allclose(basis @ fit, target, atol=1e-9)
