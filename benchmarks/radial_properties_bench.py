@@ -58,7 +58,7 @@ def _generator():
 
 
 def main(argv=None) -> int:
-    from grainshape.geometry import radial_properties
+    from grainshape.geometry import _radial, radial_properties
     from grainshape.geometry._descriptors import _radial_properties_reference
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -120,6 +120,24 @@ def main(argv=None) -> int:
         same = np.array_equal(out.convexity, results["convexity", 10_000].convexity)
         rows.append((f"convexity, jobs={args.jobs}",
                      ["-", _fmt(t, c) + (" same" if same else " DIFFERS")]))
+
+    # the convexity options, per grain (CPU of this process)
+    from scipy.spatial import ConvexHull
+
+    sub = radii[1000][:300]
+    pts = [r[:, None] * ds.directions for r in sub]
+    qh = {}
+    for opts in (None, "Qt", _radial.QHULL_OPTIONS):
+        kw = {} if opts is None else {"qhull_options": opts}
+        qh[opts or "scipy default"] = _timed(lambda kw=kw: [ConvexHull(p, **kw).volume
+                                                            for p in pts], repeats)[1] / len(sub)
+    top = _radial.topology(ds.directions, ds.faces)
+    kernel = _radial.Kernel(top, 64)
+    blocks = [np.ascontiguousarray(radii[10_000][a:a + 64].T) for a in range(0, 9984, 64)]
+    t_edge = _timed(lambda: [kernel._no_reflex_edge(b) for b in blocks], repeats)[1]
+    print("Qhull CPU per grain (500 points): "
+          + ", ".join(f"{k} {v * 1e3:.2f} ms" for k, v in qh.items())
+          + f"; reflex-edge test (shortcut) {t_edge * 1e3:.0f} ms CPU per 10,000 grains")
 
     width = max(len(r[0]) for r in rows) + 2
     print()

@@ -25,9 +25,8 @@ and the per-grain work is a few array passes over ``(F, g)`` blocks of grains (`
   1 ms of CPU per grain of 500 vertices. Measured and dropped: leaving out the vertices that a
   local test proves to be inside the hull (below the plane of three ring neighbours) removed
   about 150 of 500 points per stone but saved less Qhull time (0.13 ms) than it cost (0.3 ms);
-  Qhull options other than scipy's defaults change nothing measurable, and "Qbb Qt" even
-  returns the volume of the rescaled points (4 instead of 6 for a 1 x 2 x 3 box, scipy 1.17),
-  so :data:`QHULL_OPTIONS` is plain "Qt".
+  the Qhull speed options of :data:`QHULL_OPTIONS` save 10-15 %; "Qbb Qt" would be wrong (scipy
+  1.17 then returns the volume of the rescaled points: 4 instead of 6 for a 1 x 2 x 3 box).
 
 Every result agrees with the tetrahedron sums and Qhull on all points of the first
 implementation to about 1e-14 relative (tests/geometry/test_radial_fast.py).
@@ -46,9 +45,12 @@ from ..errors import MeshQualityError
 #: magnitudes of the four terms of its expansion (about 10x the rounding bound of the sum).
 EDGE_TOLERANCE = 2e-14
 
-#: Qhull options of the hull volumes: "Qt" (triangulated output, which scipy requires) and
-#: nothing else; the volume is the same as scipy's default options to round-off.
-QHULL_OPTIONS = "Qt"
+#: Qhull options of the hull volumes: "Qt" (triangulated output, which scipy requires) and the
+#: speed options Q3 (no merging of redundant vertices), Q5 (no correction of outer planes), Q8
+#: (near-inside points not processed): about 10-15 % less time than scipy's defaults, and the
+#: same volumes (bit for bit on 2000 generated grains and on cube- and octahedron-shaped radial
+#: meshes full of coplanar points; tests compare with the defaults to 1e-12).
+QHULL_OPTIONS = "Qt Q3 Q5 Q8"
 
 _PAIRS = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))   # xx yy zz xy xz yz
 
