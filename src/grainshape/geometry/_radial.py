@@ -181,7 +181,8 @@ class Kernel:
 
     Every temporary of a chunk is written into these buffers (``out=``): fresh arrays of
     this size (hundreds of kB) would each cost page faults, which took more time than the
-    arithmetic. ``F`` faces: about ``(14 F + 3 M) g`` floats in all.
+    arithmetic. About ``(20 F + 3 M) g`` floats in all (``F`` faces, ``M`` directions):
+    10 MB for 64 grains on 500 directions.
     """
 
     def __init__(self, top: Topology, g: int):
@@ -191,7 +192,7 @@ class Kernel:
         self._face = np.empty((5, nf, g))           # r_a, r_b, r_c, J, scratch
         self._products = np.empty((nf, 3, g))       # r_b r_c, r_c r_a, r_a r_b
         self._normals = np.empty((nf, 3, g))
-        self._jr = None                             # (3, F, g), on first use (extents)
+        self._jr = None                             # (9, F, g), on first use (extents)
         self._proj = None                           # (g, 3, M)
         self._sizes = (nf, ne, m)
         self._ones = np.ones(nf)
@@ -271,14 +272,15 @@ class Kernel:
     def _no_reflex_edge(self, rt: np.ndarray) -> np.ndarray:
         """(g,) True for the grains none of whose edges is reflex.
 
-        The mesh is then convex: with no reflex edge the Gauss image of every vertex is a
-        spherical polygon turning one way, the Gauss images of all faces, edges and vertices
-        cover the sphere (every direction is the outward normal at a farthest point) with total
-        area ``4 pi`` (Gauss-Bonnet: the angle defects of a sphere add up to ``4 pi``), hence
-        exactly once, so every vertex is locally convex, and a closed, connected, locally convex
-        surface bounds a convex body (Tietze-Nakajima). Edges flat within the rounding bound
-        (:data:`EDGE_TOLERANCE`) count as convex: the hull volume then differs from the mesh
-        volume by round-off.
+        The mesh is then convex. With no reflex edge, the Gauss map of the surface (smoothed
+        along edges and around vertices) preserves the orientation everywhere: the image of
+        each vertex is a spherical polygon of face normals turning one way. Its degree is that
+        of any closed surface of genus 0, ``chi / 2 = 1`` (Hopf), so it covers the sphere
+        exactly once: the image of every vertex winds once, i.e. every vertex is locally
+        convex, and a closed, connected, locally convex surface bounds a convex body
+        (Tietze-Nakajima). The property test ``test_no_reflex_edge_means_convex`` checks it
+        against Qhull. Edges flat within the rounding bound (:data:`EDGE_TOLERANCE`) count as
+        convex: the hull volume then differs from the mesh volume by round-off.
 
         Every eighth edge is tested first; only the grains without a reflex edge among them
         (rare for real grains) are tested on all edges.
