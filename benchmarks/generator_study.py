@@ -193,18 +193,13 @@ def main(argv=None) -> int:
            {"mean D": "{:.3f}", "max D": "{:.3f}", "min p": "{:.2e}", "rejected": "{:.2%}"})
     print(f"   best: {report.best}")
     print(f"   (study: {elapsed:.0f} s)")
-    # Is the ranking meaningful? Spread of the default variant's score over seeds.
+    # Is the ranking meaningful? The study regenerates the best and the default variants.
+    for v in report.variants:
+        if len(v.seed_statistics) > 1:
+            print(f"   {v.name}: mean D over {len(v.seed_statistics)} seeds "
+                  f"{np.mean(v.seed_statistics):.3f} +- {v.spread:.3f}")
+    print(f"   tie with the best (within 2 x {report.best_spread:.4f}): {', '.join(report.ties)}")
     real = radial_properties(dataset.radii, dataset.directions).table()
-    gen = GrainGenerator(model).fit()
-    scores = []
-    for s in range(4):
-        t = radial_properties(gen.sample(max(variant_sizes), 1000 + s).radii,
-                              dataset.directions).table()
-        scores.append(np.mean([ks_table(real, {k: v[:n] for k, v in t.items()}).mean_statistic
-                               for n in variant_sizes]))
-    print(f"   seed-to-seed spread of gaussian/exact mean D (4 seeds): {np.mean(scores):.3f} "
-          f"+- {np.std(scores, ddof=1):.3f}; differences between variants below about twice "
-          "this are noise")
 
     print("\n5. number of generated modes (1000 grains, gaussian/exact), KS p-values vs real radial")
     k_all = model.coefficients_.shape[1]
