@@ -101,7 +101,10 @@ class GeneratedGrains:
     radii : (n, M) float64 array
         Radial distances along the model's directions (read-only).
     coefficients : (n, k) float64 array
-        Their POD coefficients (first ``k`` modes).
+        Their POD coefficients on the first ``k`` modes of the generator's ``model``: the drawn
+        coefficients for the paper's method; for a ``normalize`` / ``transform`` generator the
+        projections of the generated radii (``model.project``), which need not lie in the span
+        of ``k`` modes of ``model``.
     rejection_rate : float
         Share of drawn candidates rejected (radius under the floor or not finite), counted up to
         the last grain of this set.
@@ -120,7 +123,8 @@ class GeneratedGrains:
     unit : str
         Length unit of the radii.
     settings : dict
-        Generator settings (copula, marginal, n_modes).
+        Generator settings (copula, marginal, n_modes, radius_floor, normalize, transform,
+        energy).
     """
 
     radii: np.ndarray
