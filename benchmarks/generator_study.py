@@ -129,7 +129,12 @@ def main(argv=None) -> int:
     from grainshape.geometry import radial_properties
     from grainshape.pod import ShapeModel
     from grainshape.radial import build_dataset
-    from grainshape.validate import DEFAULT_VARIANTS, ks_table, validation_study
+    from grainshape.validate import (
+        DEFAULT_VARIANTS,
+        RECOMMENDED_OPTIONS,
+        ks_table,
+        validation_study,
+    )
 
     t0 = time.perf_counter()
     dataset = build_dataset(stones(), directions=500)
@@ -140,7 +145,8 @@ def main(argv=None) -> int:
         options_table(dataset, model, quick=args.quick, seed=args.seed)
         return 0
     sizes = (300, 1000) if args.quick else (300, 500, 800, 1000, 2000, 10000)
-    variants = (DEFAULT_VARIANTS[:1] + (("independent", "exact"), ("normal", "exact"))
+    variants = (DEFAULT_VARIANTS[:1] + (("normal", "exact"),
+                                        ("gaussian", "exact", dict(RECOMMENDED_OPTIONS)))
                 if args.quick else DEFAULT_VARIANTS)
     variant_sizes = (300,) if args.quick else (500, 2000)
 
