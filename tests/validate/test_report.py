@@ -176,3 +176,18 @@ def test_bad_variant_options(synthetic_dataset, synthetic_model):
     with pytest.raises(ParameterError, match=r"`normalize` must be one of .*got 'volume'"):
         validation_study(synthetic_dataset, synthetic_model, sizes=(10,), heldout_size=None,
                          variants=VARIANTS[:1], generator_options={"normalize": "volume"})
+
+
+def test_every_default_variant_builds_a_generator(synthetic_model):
+    from grainshape.validate import DEFAULT_VARIANTS, RECOMMENDED_OPTIONS, variant_name
+
+    names = set()
+    for variant in DEFAULT_VARIANTS:
+        opts = variant[2] if len(variant) == 3 else {}
+        gen = GrainGenerator(synthetic_model, copula=variant[0], marginal=variant[1], **opts).fit()
+        assert len(gen.sample(5, 0)) == 5
+        names.add(variant_name(*variant))
+    assert len(names) == len(DEFAULT_VARIANTS)  # names are the seed keys: they must differ
+    assert ("gaussian", "exact", RECOMMENDED_OPTIONS) in DEFAULT_VARIANTS
+    assert variant_name("gaussian", "exact", RECOMMENDED_OPTIONS) == \
+        "gaussian/exact [mean_radius, log, energy=0.975]"
