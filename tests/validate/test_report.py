@@ -183,7 +183,9 @@ def test_every_default_variant_builds_a_generator(synthetic_model):
 
     names = set()
     for variant in DEFAULT_VARIANTS:
-        opts = variant[2] if len(variant) == 3 else {}
+        opts = dict(variant[2]) if len(variant) == 3 else {}
+        if "energy" not in opts:
+            opts["n_modes"] = 8  # small copulas: fast
         gen = GrainGenerator(synthetic_model, copula=variant[0], marginal=variant[1], **opts).fit()
         assert len(gen.sample(5, 0)) == 5
         names.add(variant_name(*variant))
