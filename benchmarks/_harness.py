@@ -166,9 +166,10 @@ def environment() -> list[str]:
                      "(threadpoolctl not installed: thread counts unknown)")
     if hasattr(os, "getloadavg"):
         load = os.getloadavg()
-        lines.append(f"load average at start: {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} "
-                     f"(above the core count, other processes share the CPU: wall times grow, "
-                     "compare the cpu times)")
+        busy = load[0] > 0.5 * (cores or 1)
+        lines.append(f"load average at start: {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}"
+                     + (" (other processes share the CPU: wall times grow, compare the cpu "
+                        "times)" if busy else ""))
     env = {k: os.environ.get(k) for k in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS",
                                            "MKL_NUM_THREADS")}
     lines.append("env: " + ", ".join(f"{k}={v if v is not None else '(unset)'}"

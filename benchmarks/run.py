@@ -425,15 +425,22 @@ def run(rows: list[str], cfg: Config) -> tuple[list[Row], int]:
     out: list[Row] = []
     failures = 0
     for key in rows:
+        t0 = time.perf_counter()
         try:
             out.extend(ROW_FUNCS[key](cfg))
-        except (ImportError, AttributeError) as exc:
+        except ImportError as exc:
             out.append(Row(key, ROW_WORK[key], target=ROW_TARGET[key],
                            status=f"n/a (module not available: {exc})"[:90]))
         except Exception as exc:  # noqa: BLE001 - one failing row must not hide the others
+            if isinstance(exc, AttributeError) and str(exc).startswith("module "):
+                out.append(Row(key, ROW_WORK[key], target=ROW_TARGET[key],
+                               status=f"n/a (module not available: {exc})"[:90]))
+                continue
             failures += 1
             out.append(Row(key, ROW_WORK[key], target=ROW_TARGET[key],
                            status=f"error: {type(exc).__name__}: {exc}"[:120]))
+        print(f"  row {key} measured in {time.perf_counter() - t0:.0f} s", file=sys.stderr,
+              flush=True)
     return out, failures
 
 
