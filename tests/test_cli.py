@@ -243,3 +243,20 @@ def test_analyze_point_clouds(tmp_path, capsys):
         # the surface through the measured points loses little volume against the scanned mesh
         v_mesh = float(mass_properties(exact[r["name"]]).volume[0])
         assert float(r["volume"]) == pytest.approx(v_mesh, rel=0.05)
+
+
+def test_generate_recommended_preset_and_explicit_options(study, tmp_path):
+    from grainshape.generate import GrainGenerator
+
+    out = tmp_path / "rec"
+    assert main(["generate", str(study), "--count", "20", "--preset", "recommended",
+                 "--format", "none", "--output", str(out), "-q"]) == 0
+    gen = GrainGenerator.load(out / "generator.npz")
+    assert (gen.normalize, gen.transform) == ("mean_radius", "log")
+    assert not gen.is_paper_method
+    out2 = tmp_path / "explicit"
+    assert main(["generate", str(study), "--count", "20", "--preset", "recommended",
+                 "--normalize", "none", "--modes", "3", "--format", "none",
+                 "--output", str(out2), "-q"]) == 0
+    gen2 = GrainGenerator.load(out2 / "generator.npz")
+    assert gen2.normalize is None and gen2.n_modes == 3 and gen2.transform == "log"

@@ -76,6 +76,18 @@ def _add_generate_options(p: argparse.ArgumentParser, *, count_default: str) -> 
     g.add_argument("--marginal", choices=("exact", "interpolated", "kde"),
                    help="marginal law of each coefficient (default exact empirical CDF, the method)")
     g.add_argument("--modes", type=int, metavar="K", help="use the first K modes (default all)")
+    g.add_argument("--energy", type=float, metavar="E",
+                   help="use the fewest modes that capture the energy fraction E (e.g. 0.975)")
+    g.add_argument("--normalize", choices=("none", "mean_radius"),
+                   help="'mean_radius': model the shape r/Rm and the size log Rm separately, "
+                        "tied in the copula (default none, the method)")
+    g.add_argument("--transform", choices=("linear", "log"),
+                   help="'log': POD of log r, so radii stay positive (default linear, the method)")
+    g.add_argument("--preset", choices=("paper", "recommended"),
+                   help="'paper': the method as published (all modes, linear radii: the default); "
+                        "'recommended': --normalize mean_radius --transform log --energy 0.975, "
+                        "which matches sphericity and convexity of the real grains too "
+                        "(docs/generator.md)")
 
 
 def _add_export_options(p: argparse.ArgumentParser, *, default: str) -> None:
@@ -477,7 +489,7 @@ def _cmd_generate(args, console: Console) -> int:
     result = workflow.generate(args.model, count=count, seed=_default(args.seed, 0),
                                output=args.output, fmt=_default(args.format, "stl"),
                                max_vertices=args.max_vertices, convex=args.convex,
-                               copula=args.copula, marginal=args.marginal, n_modes=args.modes,
+                               options=_generator_options(args),
                                jobs=_default(args.jobs, 1), scheduler=args.scheduler,
                                progress=console.progress("generating"))
     _write_config(args.output, "generate", args)
@@ -488,6 +500,23 @@ def _cmd_generate(args, console: Console) -> int:
                   title="\nShape descriptors of the generated grains")
     _print_files(console, result.files, args.output)
     return 0
+
+
+def _generator_options(args) -> dict:
+    """GrainGenerator options from --preset, --copula, --marginal, --modes, --energy,
+    --normalize, --transform (explicit options win over the preset)."""
+    from .validate import RECOMMENDED_OPTIONS
+
+    options = dict(RECOMMENDED_OPTIONS) if args.preset == "recommended" else {}
+    explicit = {"copula": args.copula, "marginal": args.marginal, "n_modes": args.modes,
+                "energy": args.energy, "transform": args.transform,
+                "normalize": None if args.normalize in (None, "none") else args.normalize}
+    options.update({k: v for k, v in explicit.items() if v is not None})
+    if args.normalize == "none":
+        options.pop("normalize", None)
+    if args.modes is not None and args.energy is None:
+        options.pop("energy", None)  # --modes replaces the preset's energy threshold
+    return options
 
 
 def _parse_sizes(text):
@@ -554,7 +583,7 @@ def _cmd_demo(args, console: Console) -> int:
                            path=_default(args.path, "two-stage"), centered=not args.uncentered,
                            count=_default(args.count, 10_000), seed=_default(args.seed, 0),
                            fmt=_default(args.format, "none"), max_vertices=args.max_vertices,
-                           copula=args.copula, marginal=args.marginal, n_modes=args.modes,
+                           options=_generator_options(args),
                            sizes=_parse_sizes(args.sizes), jobs=_default(args.jobs, 1),
                            scheduler=args.scheduler,
                            figure_format=_default(args.figure_format, "png"),

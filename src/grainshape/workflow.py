@@ -393,9 +393,8 @@ def _generate_chunk(chunk, *, generator, fmt: str, folder: Path | None,
 
 def generate(model_path: str | os.PathLike, *, count: int, seed: int = 0,
              output: str | os.PathLike, fmt: str = "stl", max_vertices: int | None = None,
-             convex: bool = False, copula: str | None = None, marginal: str | None = None,
-             n_modes: int | None = None, jobs: int = 1, scheduler: str | None = None,
-             progress: Progress = None) -> Generation:
+             convex: bool = False, options: dict | None = None, jobs: int = 1,
+             scheduler: str | None = None, progress: Progress = None) -> Generation:
     """Generate ``count`` virtual grains from a saved model or generator and write them.
 
     The grains are drawn in fixed chunks of :data:`grainshape.parallel.DEFAULT_CHUNK_SIZE`, chunk
@@ -405,6 +404,9 @@ def generate(model_path: str | os.PathLike, *, count: int, seed: int = 0,
     (``stl``/``obj``/``ply``), ``yade`` one ``ymport.textPolyhedra`` file and a deposition script,
     ``lmgc90`` one file per grain with an index and a loader, ``none`` the properties only.
     ``output/properties.csv`` has one row per grain, ``output/generator.npz`` the fitted generator.
+    ``options`` are :class:`~grainshape.generate.GrainGenerator` options (``copula``,
+    ``marginal``, ``n_modes``, ``energy``, ``normalize``, ``transform``) applied when
+    ``model_path`` is a shape model; a saved generator keeps its own.
     """
     from functools import partial
 
@@ -421,9 +423,7 @@ def generate(model_path: str | os.PathLike, *, count: int, seed: int = 0,
     if fmt in ("yade", "lmgc90") and count > 100_000:
         raise ParameterError(f"`count` of {count} grains in one {fmt} scene is beyond what a "
                              "polyhedral DEM run takes; write fewer or use --format none")
-    options = {k: v for k, v in (("copula", copula), ("marginal", marginal),
-                                 ("n_modes", n_modes)) if v is not None}
-    generator = open_generator(find_model_file(model_path), **options)
+    generator = open_generator(find_model_file(model_path), **dict(options or {}))
     folder = ensure_output_dir(output)
     work = partial(_generate_chunk, generator=generator, fmt=fmt, folder=folder,
                    max_vertices=max_vertices, convex=convex)
@@ -569,9 +569,15 @@ def validation_summary(report) -> list[tuple]:
                 for d in (report.coefficient_dependence, report.descriptor_dependence)]
     tables.append(("Dependence: Kendall tau, real against generated", ("pairs", "max |diff|",
                                                                         "mean |diff|"), dep_rows))
-    var_rows = [(v.name + (" (best)" if v.name == report.best else ""), v.mean_statistic,
-                 v.min_pvalue) for v in report.variants]
-    tables.append(("Generator variants (copula/marginal): lower mean KS statistic is closer",
+    def mark(name):
+        if name == report.best:
+            return " (best)"
+        return " (tie)" if name in report.ties else ""
+
+    var_rows = [(v.name + mark(v.name), v.mean_statistic, v.min_pvalue)
+                for v in report.variants]
+    tables.append((f"Generator variants: lower mean KS statistic is closer; seed-to-seed spread "
+                   f"of the best {report.best_spread:.3g}, variants within twice that are ties",
                    ("variant", "mean KS statistic", "min p-value"), var_rows))
     return tables
 
@@ -855,8 +861,8 @@ class Demo:
 
 def demo(output: str | os.PathLike, *, directions: int = 500, path: str = "two-stage",
          centered: bool = True, count: int = 10_000, seed: int = 0, fmt: str = "none",
-         max_vertices: int | None = None, copula: str | None = None, marginal: str | None = None,
-         n_modes: int | None = None, sizes: Sequence[int] | None = None, jobs: int = 1,
+         max_vertices: int | None = None, options: dict | None = None,
+         sizes: Sequence[int] | None = None, jobs: int = 1,
          scheduler: str | None = None, figure_format: str = "png",
          progress: Callable[[str], Progress] | None = None) -> Demo:
     """The whole method on the embedded 132 stones, into one folder.
@@ -879,12 +885,16 @@ def demo(output: str | os.PathLike, *, directions: int = 500, path: str = "two-s
                        jobs=jobs, scheduler=scheduler, progress=bar("sampling"))
     files = write_analysis(analysis, output)
     generation = generate(output / "model.npz", count=count, seed=seed, output=output / "generated",
-                          fmt=fmt, max_vertices=max_vertices, copula=copula, marginal=marginal,
-                          n_modes=n_modes, jobs=jobs, scheduler=scheduler,
-                          progress=bar("generating"))
+                          fmt=fmt, max_vertices=max_vertices, options=options, jobs=jobs,
+                          scheduler=scheduler, progress=bar("generating"))
     files.update({f"generated/{k}": v for k, v in generation.files.items()})
+    study_options = dict(options or {})
     validation = validation_study(analysis.dataset, analysis.model,
                                   sizes=tuple(sizes or DEFAULT_SIZES), rng=seed,
+                                  copula=study_options.pop("copula", "gaussian"),
+                                  marginal=study_options.pop("marginal", "exact"),
+                                  n_modes=study_options.pop("n_modes", None),
+                                  generator_options=study_options,
                                   progress=bar("validating"))
     validation.to_json(output / "validation.json")
     validation.to_csv(output / "validation.csv")
