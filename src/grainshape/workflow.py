@@ -728,13 +728,19 @@ def report(folder: str | os.PathLike, *, output: str | os.PathLike | None = None
                             generated_ks={r.descriptor: r.pvalue for r in ks.rows},
                             example=example, progress=progress)
     fig_dir = ensure_output_dir(folder / "figures")
+    images = {}
     for f in figures:
-        save_figure(f.figure, fig_dir / f"{f.stem}.{figure_format}", fmt=figure_format)
+        path = fig_dir / f"{f.stem}.{figure_format}"
+        save_figure(f.figure, path, fmt=figure_format)
+        # PNG and SVG files are embedded as written (rendered once); PDF pages embed as PNG
+        images[f.stem] = path if figure_format in ("png", "svg") else f.figure
 
     unit = dataset.unit
     sections: dict[str, list] = {}
     for f in figures:
-        sections.setdefault(f.section, []).append(ReportFigure(f.figure, caption=f.caption))
+        sections.setdefault(f.section, []).append(
+            ReportFigure(images[f.stem], caption=f.caption,
+                         fmt="svg" if figure_format == "svg" else "png"))
     summary = property_summary(dataset.properties)
     nsf = np.asarray(dataset.non_star_fraction)
     data_text = (f"{len(dataset.names)} grains, unit {unit or 'unknown'}; "

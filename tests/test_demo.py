@@ -1,0 +1,38 @@
+"""The README's main command: the whole method on the embedded stones in one go."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import pytest
+
+from grainshape.cli import main
+
+FIGURES = ("directions", "radial_sampling", "energy", "reconstruction_distributions",
+           "coefficients", "coefficient_cdf", "progressive_reconstruction", "modes",
+           "mode1_grains", "generated_distributions", "gallery")
+
+
+@pytest.mark.slow
+def test_demo_writes_every_table_figure_and_the_report(tmp_path, capsys):
+    out = tmp_path / "demo"
+    code = main(["demo", "--output", str(out), "--count", "300", "--sizes", "300",
+                 "--directions", "100", "--seed", "2"])
+    printed = capsys.readouterr().out
+    assert code == 0
+    # summary tables of the three steps, and where the results are
+    for text in ("grains read: 132", "star-shaped from the centroid", "POD shape model",
+                 "Reconstruction at POD error thresholds", "KS p-values, generated vs real",
+                 "Held-out check", "Generator variants", f"open the report: {out}"):
+        assert text in printed, text
+    for stem in FIGURES:
+        assert (out / "figures" / f"{stem}.png").stat().st_size > 10_000, stem
+    with open(out / "generated" / "properties.csv", newline="") as handle:
+        assert len(list(csv.DictReader(handle))) == 300
+    report = json.loads((out / "validation.json").read_text())
+    assert report["sizes"] == [300]
+    html = (out / "report.html").read_text()
+    assert html.count("<img") >= len(FIGURES)
+    assert "report-status" in html and "http://" not in html.replace("http://www.w3.org", "")
+    assert (out / "grainshape-config.toml").is_file()
