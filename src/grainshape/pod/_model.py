@@ -590,7 +590,6 @@ class ShapeModel:
             Missing, truncated or corrupt file, a file that is not a grainshape shape model, a newer
             format version, or arrays that do not fit together.
         """
-        _check_zip(path)
         arrays, meta, _ = load_archive(path, kind=_KIND, max_version=_FORMAT_VERSION)
         need = ["mean", "eigenvalues", "singular_values", "modes", "coefficients", "weights", "names"]
         if meta.get("has_directions"):
@@ -636,32 +635,6 @@ def _json_default(obj):
     if isinstance(obj, set | frozenset | Sequence):
         return list(obj)
     return str(obj)
-
-
-def _check_zip(path):
-    """Reject a truncated or corrupt .npz (zip) archive cleanly, closing the file.
-
-    ``numpy.load`` leaves the file open when the zip directory is missing, and lets ``zlib.error``
-    through for a damaged member; both are caught here before the archive is read.
-    """
-    import zipfile
-    import zlib
-
-    try:
-        with open(path, "rb") as handle:
-            if handle.read(4) != b"PK\x03\x04":
-                return  # not a zip: load_archive reports what it is
-    except OSError:
-        return  # missing or unreadable: load_archive reports it
-    try:
-        with zipfile.ZipFile(path) as archive:
-            bad = archive.testzip()
-    except (zipfile.BadZipFile, zlib.error, EOFError, OSError, ValueError) as exc:
-        raise ModelFileError(path, f"cannot be read as a grainshape {_KIND} file "
-                                   f"(truncated or corrupt: {exc})") from None
-    if bad is not None:
-        raise ModelFileError(path, f"cannot be read as a grainshape {_KIND} file "
-                                   f"(truncated or corrupt: bad CRC in member {bad!r})")
 
 
 def _make_direction_set(path, arrays, meta, m: int):

@@ -248,7 +248,6 @@ class RadialDataset:
         ModelFileError
             Missing, truncated, corrupt, foreign, newer-version or inconsistent file.
         """
-        _screen_zip(path)
         arrays, meta, _ = load_archive(path, kind=KIND, max_version=FORMAT_VERSION)
         try:
             directions = DirectionSet(arrays["directions"], arrays["faces"], arrays["weights"],
@@ -280,30 +279,6 @@ class RadialDataset:
                     row.append(repr(float(values[key][i])) if key in values else "nan")
                 writer.writerow(row)
         return path
-
-
-def _screen_zip(path) -> None:
-    """Reject broken zips before numpy opens them (np.load can leak the handle on those)."""
-    import zipfile
-
-    p = os.fspath(path)
-    if os.path.isfile(p):
-        try:
-            ok = zipfile.is_zipfile(p)
-        except OSError as exc:
-            raise ModelFileError(path, f"cannot be read ({exc.strerror or exc})") from exc
-        if not ok:
-            raise ModelFileError(path, f"cannot be read as a grainshape {KIND} file (truncated "
-                                       "or corrupt: not a zip archive)")
-        try:
-            with zipfile.ZipFile(p) as archive:
-                bad = archive.testzip()
-        except (OSError, zipfile.BadZipFile, EOFError, ValueError) as exc:
-            raise ModelFileError(path, f"cannot be read as a grainshape {KIND} file (truncated "
-                                       f"or corrupt: {exc})") from exc
-        if bad is not None:
-            raise ModelFileError(path, f"cannot be read as a grainshape {KIND} file (truncated "
-                                       f"or corrupt: bad CRC in member {bad!r})")
 
 
 def radial_mesh(radii, directions: DirectionSet, *, name: str = "", unit: str = "") -> TriangleMesh:
