@@ -478,6 +478,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"BLAS threads limited to {args.blas_threads} for every row (--blas-threads)")
     with blas_threads(args.blas_threads):
         table, failures = run(rows, cfg)
+    if cfg.quick:   # targets are for the full sizes: do not judge the reduced ones
+        for r in table:
+            r.met = None
+            if r.target not in ("", "-"):
+                r.target += " (full size)"
     for line in render(table):
         print(line)
     for text in cfg.profiles:
