@@ -28,3 +28,14 @@ def test_improper_transform_keeps_normals_outward(cube):
     a, b, c = (mirrored.triangles[:, i] for i in range(3))
     signed_volume = np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0
     assert signed_volume == pytest.approx(8.0)
+
+
+@pytest.mark.parametrize("cls", [grainshape.GrainReadError, grainshape.MeshQualityError,
+                                 grainshape.StarShapeError, grainshape.ModelFileError,
+                                 grainshape.OutputError])
+def test_file_errors_pickle_with_path_and_problem(cls):
+    import pickle
+
+    err = pickle.loads(pickle.dumps(cls("/data/a.stl", "is empty")))
+    assert type(err) is cls
+    assert (err.path, err.problem, str(err)) == ("/data/a.stl", "is empty", "/data/a.stl: is empty")

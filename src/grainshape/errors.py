@@ -31,6 +31,10 @@ class _FileError(GrainshapeError):
         self.problem = problem
         super().__init__(problem if self.path is None else f"{self.path}: {problem}")
 
+    def __reduce__(self):
+        # rebuilt from (path, problem), so the error crosses process boundaries intact
+        return type(self), (self.path, self.problem)
+
 
 class GrainReadError(_FileError, ValueError):
     """A grain file cannot be read: missing, unreadable, empty, truncated, unknown format, NaN..."""
