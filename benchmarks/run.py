@@ -115,12 +115,12 @@ def _generator():
 
 
 def properties(radii: np.ndarray, ds) -> np.ndarray:
-    """(G, 3) volume, area, mean radius of radial meshes (grainshape.geometry, batched)."""
-    from grainshape.geometry import shared_mass_properties
+    """(G, 3) volume, area, mean radius of radial meshes (geometry.radial_properties, batched:
+    the radial-mesh polynomials, not the 11 integrals of shared_mass_properties)."""
+    from grainshape.geometry import radial_properties
 
-    mp = shared_mass_properties(radii[:, :, None] * ds.directions[None], ds.faces)
-    mean_radius = radii @ ds.weights / ds.weights.sum()
-    return np.stack([mp.volume, mp.area, mean_radius], axis=1)
+    p = radial_properties(radii, ds, descriptors=("volume", "area", "mean_radius"))
+    return np.stack([p.volume, p.area, p.mean_radius], axis=1)
 
 
 def _stream_reduce(ds, grains):
@@ -302,7 +302,7 @@ def row4(cfg: Config) -> list[Row]:
               baseline_kind="extrap", peak=peak, target="< 0.2 s", met=t.median < 0.2)
     row.notes.append(
         f"row 4: generator {source}, Gaussian copula, exact marginals, all modes; sampling "
-        f"alone {fmt_time(sample_t)}; properties by geometry.shared_mass_properties; baseline ="
+        f"alone {fmt_time(sample_t)}; properties by geometry.radial_properties; baseline ="
         f" the same sampling + a loop building trimesh.Trimesh per grain (measured on "
         f"{len(sub)} grains, extrapolated); max relative deviation from trimesh "
         f"{dev.max():.1e}; a volume + area only kernel (benchmarks/_kernels.py, no inertia) "
@@ -393,7 +393,7 @@ def row6(cfg: Config) -> list[Row]:
     rows.append(rp)
     rows[1].notes.append(
         f"row 6: chunks of 10,000 from GrainGenerator.sample_iter + batched properties "
-        f"(geometry.shared_mass_properties); {large:,} timed once with tracemalloc on; time({large:,}) / time({small:,}) ="
+        f"(geometry.radial_properties); {large:,} timed once with tracemalloc on; time({large:,}) / time({small:,}) ="
         f" {ratio:.2f} (linear: {large / small:.0f}); linear? "
         f"{'yes' if 0.7 * large / small <= ratio <= 1.3 * large / small else 'NO'}; "
         f"memory growth {fmt_bytes(rows[0].peak)} -> {fmt_bytes(rows[1].peak)}; baseline = "
