@@ -37,7 +37,7 @@ import numpy as np
 from ..errors import ParameterError, StarShapeError
 from ..mesh import TriangleMesh
 
-__all__ = ["RaySample", "cast_radii", "ENGINES"]
+__all__ = ["RaySample", "RayScene", "cast_radii", "ENGINES"]
 
 ENGINES = ("auto", "embree", "numpy")
 #: Barycentric slack of the exact ray-triangle test (rays through edges and vertices hit).
@@ -261,11 +261,17 @@ def _refine_around(v, faces, d, hit_face, estimate, table):
     return np.where(found, t[rows, best], np.where(plane, t0, estimate))
 
 
-def _embree_engine(v: np.ndarray, faces: np.ndarray, d: np.ndarray, bound: float):
+def _embree_scene(v: np.ndarray, faces: np.ndarray):
+    """An Embree scene of the triangles ``v[faces]`` (float32 copies; BVH built at first query)."""
     from embreex import mesh_construction, rtcore_scene
 
     scene = rtcore_scene.EmbreeScene()
     mesh_construction.TriangleMesh(scene, v.astype(np.float32), faces.astype(np.int32))
+    return scene
+
+
+def _embree_engine(scene, v: np.ndarray, faces: np.ndarray, d: np.ndarray, bound: float,
+                   table: _LazyTable):
     m = len(d)
     far = np.full(m, bound, dtype=np.float32)
     d32 = d.astype(np.float32)
@@ -275,7 +281,6 @@ def _embree_engine(v: np.ndarray, faces: np.ndarray, d: np.ndarray, bound: float
     hit_out = np.asarray(outward["primID"], dtype=np.int64)
     outer = np.full(m, -np.inf)
     inner = np.full(m, np.inf)
-    table = _LazyTable(faces, len(v))
     ok = hit_in >= 0
     if ok.any():
         est = bound - np.asarray(inward["tfar"], dtype=np.float64)[ok]
@@ -295,9 +300,135 @@ def _embree_available() -> bool:
     return True
 
 
+class RayScene:
+    """A mesh prepared for ray casting, reusable for any number of direction sets.
+
+    Everything :func:`cast_radii` would rebuild on each call is kept: the mask of the vertices
+    used by faces, the vertex -> faces table of the float64 refinement (built on first need), and
+    for the ``"embree"`` engine the Embree scene with its BVH (built at the first cast). The
+    scene is built in coordinates relative to the ray origin (so that its float32 rounding does
+    not depend on where the grain sits); casting from another ``origin`` than the previous cast
+    rebuilds it. Results are bit-identical to :func:`cast_radii` with the same arguments.
+
+    Parameters
+    ----------
+    mesh : TriangleMesh
+        Closed surface (its arrays are read-only, so the prepared state stays valid).
+    engine : {"auto", "embree", "numpy"}
+        See the module docstring; ``"auto"`` is resolved here (attribute ``engine``).
+
+    Raises
+    ------
+    ParameterError
+        ``mesh`` is not a TriangleMesh, or ``engine`` is unknown or not installed.
+    StarShapeError
+        The mesh has no faces.
+
+    Examples
+    --------
+    >>> scene = RayScene(mesh)                                          # doctest: +SKIP
+    >>> b1 = scene.cast(constant_step(46, 90)).radii                    # doctest: +SKIP
+    >>> b2 = scene.cast(repulsion(500)).radii                           # doctest: +SKIP
+
+    Not safe to share between threads that cast from different origins.
+    """
+
+    def __init__(self, mesh: TriangleMesh, *, engine: str = "auto"):
+        if not isinstance(mesh, TriangleMesh):
+            raise ParameterError(f"`mesh` must be a TriangleMesh, got {type(mesh).__name__}")
+        if not isinstance(engine, str) or engine not in ENGINES:
+            raise ParameterError(f"`engine` must be one of {ENGINES}, got {engine!r}")
+        if len(mesh.faces) == 0:
+            raise StarShapeError(_label(mesh), "has no faces to cast rays on")
+        if engine == "auto":
+            engine = "embree" if _embree_available() else "numpy"
+        elif engine == "embree" and not _embree_available():
+            raise ParameterError("`engine` 'embree' needs the embreex package, which is not "
+                                 "installed")
+        self.mesh = mesh
+        self.engine = engine
+        used = np.zeros(len(mesh.vertices), dtype=bool)
+        used[mesh.faces.ravel()] = True
+        self._used = used
+        self._table = _LazyTable(mesh.faces, len(mesh.vertices))
+        # State for the origin of the last cast: key, shifted vertices, bound, Embree scene.
+        self._origin = None
+        self._v = None
+        self._bound = 0.0
+        self._embree = None
+
+    def __repr__(self) -> str:
+        return (f"RayScene({_label(self.mesh)!r}, {len(self.mesh.faces)} faces, "
+                f"engine={self.engine!r})")
+
+    def _prepare(self, o: np.ndarray):
+        key = tuple(o.tolist())
+        if key == self._origin:
+            return
+        v = self.mesh.vertices - o
+        dist = np.linalg.norm(v[self._used], axis=1)
+        bound = float(dist.max())
+        if dist.min() <= 1e-12 * bound:
+            raise StarShapeError(_label(self.mesh), f"a vertex lies at the ray origin {o.tolist()}")
+        self._origin, self._v, self._bound, self._embree = None, v, bound, None
+        if self.engine == "embree":
+            self._embree = _embree_scene(v, self.mesh.faces)
+        self._origin = key
+
+    def cast(self, directions, *, origin=(0.0, 0.0, 0.0), tolerance: float = 1e-6) -> RaySample:
+        """Distance from ``origin`` to the outermost crossing of the surface along each direction.
+
+        Parameters
+        ----------
+        directions : (M, 3) array_like or DirectionSet
+            Unit directions.
+        origin : (3,) array_like
+            Start of the rays.
+        tolerance : float
+            A ray is ``multiple`` when its innermost crossing is closer than its outermost one
+            by more than ``tolerance`` times the bounding radius of the mesh about ``origin``.
+
+        Returns
+        -------
+        RaySample
+            ``radii (M,)``, ``multiple (M,)``, ``first (M,)``, ``engine``.
+
+        Raises
+        ------
+        StarShapeError, ParameterError
+            As :func:`cast_radii`.
+        """
+        if not (isinstance(tolerance, (int, float)) and np.isfinite(tolerance) and tolerance >= 0):
+            raise ParameterError(f"`tolerance` must be a finite number >= 0, got {tolerance!r}")
+        d = _as_unit_directions(directions)
+        o = np.asarray(origin, dtype=np.float64)
+        if o.shape != (3,) or not np.all(np.isfinite(o)):
+            raise ParameterError(f"`origin` must be 3 finite coordinates, got {origin!r}")
+        self._prepare(o)
+        v, bound, faces = self._v, self._bound, self.mesh.faces
+        if self.engine == "embree":
+            outer, inner = _embree_engine(self._embree, v, faces, d, 1.05 * bound + 1e-9,
+                                          self._table)
+        else:
+            outer, inner = _numpy_engine(v, faces, d)
+        missed = ~np.isfinite(outer) | ~np.isfinite(inner)
+        if missed.any():
+            raise StarShapeError(
+                _label(self.mesh),
+                f"{int(missed.sum())} of {len(d)} rays from {o.tolist()} miss the surface: the "
+                "ray origin is outside the grain (or the surface has holes)")
+        inner = np.minimum(inner, outer)
+        multiple = inner < outer - tolerance * bound
+        return RaySample(radii=outer, multiple=multiple, first=inner, engine=self.engine)
+
+
 def cast_radii(mesh: TriangleMesh, directions, *, origin=(0.0, 0.0, 0.0), engine: str = "auto",
                tolerance: float = 1e-6) -> RaySample:
     """Distance from ``origin`` to the outermost crossing of the surface along each direction.
+
+    Builds a :class:`RayScene` and casts once; to cast several direction sets on the same mesh
+    (B1 and B2, or a benchmark loop), build the :class:`RayScene` once and call its ``cast``,
+    which skips the scene construction (most of the time on large meshes).
 
     Parameters
     ----------
@@ -327,40 +458,4 @@ def cast_radii(mesh: TriangleMesh, directions, *, origin=(0.0, 0.0, 0.0), engine
     ParameterError
         Bad directions, origin, engine or tolerance.
     """
-    if not isinstance(mesh, TriangleMesh):
-        raise ParameterError(f"`mesh` must be a TriangleMesh, got {type(mesh).__name__}")
-    if engine not in ENGINES:
-        raise ParameterError(f"`engine` must be one of {ENGINES}, got {engine!r}")
-    if not (isinstance(tolerance, (int, float)) and np.isfinite(tolerance) and tolerance >= 0):
-        raise ParameterError(f"`tolerance` must be a finite number >= 0, got {tolerance!r}")
-    d = _as_unit_directions(directions)
-    o = np.asarray(origin, dtype=np.float64)
-    if o.shape != (3,) or not np.all(np.isfinite(o)):
-        raise ParameterError(f"`origin` must be 3 finite coordinates, got {origin!r}")
-    if len(mesh.faces) == 0:
-        raise StarShapeError(_label(mesh), "has no faces to cast rays on")
-    if engine == "auto":
-        engine = "embree" if _embree_available() else "numpy"
-    elif engine == "embree" and not _embree_available():
-        raise ParameterError("`engine` 'embree' needs the embreex package, which is not installed")
-    v = mesh.vertices - o
-    used = np.zeros(len(v), dtype=bool)
-    used[mesh.faces.ravel()] = True
-    dist = np.linalg.norm(v[used], axis=1)
-    bound = float(dist.max())
-    if dist.min() <= 1e-12 * bound:
-        raise StarShapeError(_label(mesh), f"a vertex lies at the ray origin {o.tolist()}")
-    faces = mesh.faces
-    if engine == "embree":
-        outer, inner = _embree_engine(v, faces, d, 1.05 * bound + 1e-9)
-    else:
-        outer, inner = _numpy_engine(v, faces, d)
-    missed = ~np.isfinite(outer) | ~np.isfinite(inner)
-    if missed.any():
-        raise StarShapeError(
-            _label(mesh),
-            f"{int(missed.sum())} of {len(d)} rays from {o.tolist()} miss the surface: the ray "
-            "origin is outside the grain (or the surface has holes)")
-    inner = np.minimum(inner, outer)
-    multiple = inner < outer - tolerance * bound
-    return RaySample(radii=outer, multiple=multiple, first=inner, engine=engine)
+    return RayScene(mesh, engine=engine).cast(directions, origin=origin, tolerance=tolerance)
