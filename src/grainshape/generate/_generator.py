@@ -352,22 +352,29 @@ class GrainGenerator:
             raise ParameterError("this GrainGenerator is not fitted yet; call fit() first")
 
     # ------------------------------------------------------------------ sampling
-    def _candidates(self, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    def _candidates(self, rng: np.random.Generator, out: np.ndarray | None = None
+                    ) -> tuple[np.ndarray, np.ndarray]:
+        """``(coefficients (BATCH, k), radii (BATCH, M))`` of one batch of candidates.
+
+        ``out`` (``(BATCH, M)`` float64, C-contiguous) receives the radii when given: the stream
+        reuses one buffer for every batch instead of allocating (and page-faulting) 8 MB each time.
+        """
         if self.marginals_ is None:
             x = self.dependence_.sample(BATCH, rng)
         else:
             x = self.marginals_.ppf(self.dependence_.sample(BATCH, rng))
         if self.is_paper_method:
-            return x, np.asarray(self.model.reconstruct(x), dtype=np.float64)
+            return x, _reconstruct(self.model, x, out)
         if self._log_size is not None:
             log_size, a = x[:, 0], x[:, 1:]
         else:
             log_size, a = None, x
-        y = np.asarray(self.work_model_.reconstruct(a), dtype=np.float64)
+        radii = _reconstruct(self.work_model_, a, out)
         with np.errstate(over="ignore"):
-            radii = np.exp(y) if self.transform == "log" else y
+            if self.transform == "log":
+                np.exp(radii, out=radii)
             if log_size is not None:
-                radii = radii * np.exp(log_size)[:, None]
+                radii *= np.exp(log_size)[:, None]
         return a, radii
 
     def _output_coefficients(self, radii: np.ndarray, coeffs: np.ndarray) -> np.ndarray:
@@ -379,8 +386,13 @@ class GrainGenerator:
         return ((radii - self.model.mean_) * w) @ np.asarray(self.model.modes_)[:k].T
 
     def _accept(self, radii: np.ndarray) -> np.ndarray:
+        """(BATCH,) True for the candidates whose radii are all finite, positive and at least
+        the floor: from the row minimum and maximum (NaN propagates into both and fails the
+        comparisons, an infinite radius makes the maximum infinite)."""
+        low = radii.min(axis=1)
+        high = radii.max(axis=1)
         with np.errstate(invalid="ignore"):
-            return np.all(np.isfinite(radii) & (radii > 0) & (radii >= self.radius_floor_), axis=1)
+            return (low > 0) & (low >= self.radius_floor_) & (high < np.inf)
 
     def _stream(self, n: int, rng: np.random.Generator, chunk: int, max_rounds: int | None
                 ) -> Iterator[tuple[np.ndarray, np.ndarray, int]]:
@@ -389,8 +401,9 @@ class GrainGenerator:
         drawn = 0
         rounds = 0
         valid_in_batches = 0  # every valid candidate of the drawn batches (rate estimate)
-        buf_r: list[np.ndarray] = []
-        buf_c: list[np.ndarray] = []
+        m = None
+        candidates = None           # one (BATCH, M) buffer reused by every batch
+        out_r = out_c = None        # the chunk being filled, written in place
         buffered = 0
         while accepted < n:
             if max_rounds is not None and rounds >= max_rounds:
@@ -399,7 +412,10 @@ class GrainGenerator:
                     f"{accepted} of {n} grains accepted (rejection rate "
                     f"{1 - accepted / max(drawn, 1):.1%}); raise max_rounds"
                 )
-            coeffs, radii = self._candidates(rng)
+            coeffs, radii = self._candidates(rng, candidates)
+            if candidates is None and radii.flags.c_contiguous and radii.dtype == np.float64 \
+                    and radii.shape[0] == BATCH:
+                candidates = radii
             rounds += 1
             idx = np.flatnonzero(self._accept(radii))
             valid_in_batches += len(idx)
@@ -421,20 +437,31 @@ class GrainGenerator:
                     "another marginal"
                 )
             # Emit full chunks in stream order, cutting the accepted candidates of this batch.
-            r_ok = radii[idx]
-            c_ok = self._output_coefficients(r_ok, coeffs[idx])
+            if self.is_paper_method:
+                r_ok, c_ok = radii, coeffs[idx]           # rows idx of radii, taken below
+                rows = idx
+            else:   # output coefficients from all accepted rows at once, as they always were
+                r_ok = radii[idx]
+                c_ok = self._output_coefficients(r_ok, coeffs[idx])
+                rows = np.arange(len(idx))
+            m = radii.shape[1]
             start = 0
             while start < len(idx):
-                take = min(chunk - buffered, len(idx) - start)
-                buf_r.append(r_ok[start:start + take])
-                buf_c.append(c_ok[start:start + take])
+                if out_r is None:
+                    size = min(chunk, n - (accepted - len(idx) + start))
+                    out_r = np.empty((size, m))
+                    out_c = np.empty((size, c_ok.shape[1]))
+                take = min(len(out_r) - buffered, len(idx) - start)
+                np.take(r_ok, rows[start:start + take], axis=0,
+                        out=out_r[buffered:buffered + take])
+                out_c[buffered:buffered + take] = c_ok[start:start + take]
                 buffered += take
                 start += take
-                if buffered == chunk or (accepted == n and start == len(idx)):
+                if buffered == len(out_r):
                     # n_drawn counted up to the last grain of this chunk.
-                    yield (np.concatenate(buf_r), np.concatenate(buf_c),
-                           before + int(idx[start - 1]) + 1)
-                    buf_r, buf_c, buffered = [], [], 0
+                    yield out_r, out_c, before + int(idx[start - 1]) + 1
+                    out_r = out_c = None
+                    buffered = 0
 
     def _unit(self) -> str:
         return str(getattr(self.model, "unit_", "") or "")
@@ -648,6 +675,26 @@ class GrainGenerator:
         gen.marginals_ = (None if copula == "normal"
                           else EmpiricalMarginal(gen._training(), kind=marginal))
         return gen
+
+
+def _reconstruct(model, a: np.ndarray, out: np.ndarray | None) -> np.ndarray:
+    """``model.reconstruct(a)`` for coefficients ``a (b, k)``, into ``out (b, M)`` when given.
+
+    For a :class:`~grainshape.pod.ShapeModel` (whose ``reconstruct`` is not overridden) the same
+    product ``a @ modes_[:k]`` and the same sum with ``mean_``, bit for bit, without the copies
+    and checks of the public method (the coefficients come from the fitted dependence model).
+    """
+    from ..pod import ShapeModel
+
+    if type(model).reconstruct is not ShapeModel.reconstruct:
+        return np.asarray(model.reconstruct(a), dtype=np.float64)
+    a = np.ascontiguousarray(a, dtype=np.float64)
+    modes = model.modes_[:a.shape[1]]
+    if out is None or out.shape != (a.shape[0], modes.shape[1]):
+        out = np.empty((a.shape[0], modes.shape[1]))
+    np.matmul(a, modes, out=out)
+    out += model.mean_
+    return out
 
 
 def open_generator(path: str | os.PathLike, **options) -> GrainGenerator:
