@@ -7,8 +7,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from grainshape._files import load_archive, save_archive
 from grainshape.datasets import citation, license_text, provenance_text, stones, write_stones
-from grainshape.io import load_grain, load_grains
+from grainshape.errors import ModelFileError
+from grainshape.io import check_mesh, load_grain, load_grains
 
 SHARED = Path("/work/shared/data/stones-epfl-132")
 
@@ -78,18 +80,75 @@ def test_build_script_reproduces_the_embedded_file(tmp_path):
         pytest.skip("the shared copy of the stones is not here")
     import importlib.util
 
-    from grainshape._files import load_archive
 
     root = Path(__file__).resolve().parents[2]
     spec = importlib.util.spec_from_file_location("build_dataset", root / "tools" / "build_dataset.py")
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     out = mod.build(SHARED, tmp_path)
-    new, meta_new, _ = load_archive(out, kind="stones-dataset", max_version=1)
+    new, meta_new, _ = load_archive(out, kind="stones-dataset", max_version=2)
     import grainshape.datasets as ds
 
     with __import__("importlib").resources.as_file(ds._data("stones.npz")) as p:
-        old, meta_old, _ = load_archive(p, kind="stones-dataset", max_version=1)
+        old, meta_old, _ = load_archive(p, kind="stones-dataset", max_version=2)
     assert meta_new == meta_old
     for k in old:
         np.testing.assert_array_equal(new[k], old[k])
+
+
+def test_embedded_meshes_are_stored_checked():
+    # check_mesh finds nothing left to repair: the archive holds its output, not the raw records
+    for m in stones():
+        again = check_mesh(m)
+        assert again is m, m.name
+    notes = {m.name: m.notes for m in stones()}
+    assert any("kept the largest of 2 components" in n for n in notes["stone_106"])
+    assert sum(bool(n) for n in notes.values()) > 10  # repairs recorded for many stones
+
+
+def _embedded_archive():
+    import grainshape.datasets as ds
+
+    with __import__("importlib").resources.as_file(ds._data("stones.npz")) as p:
+        return load_archive(p, kind="stones-dataset", max_version=2)
+
+
+def test_loader_verifies_the_checksum(tmp_path):
+    import grainshape.datasets as ds
+
+    arrays, meta, version = _embedded_archive()
+    assert version == 2
+    good = save_archive(tmp_path / "good.npz", kind="stones-dataset", format_version=2,
+                        arrays=arrays, meta=meta)
+    meshes = ds._read(good)
+    assert [m.name for m in meshes] == [m.name for m in stones()]
+    np.testing.assert_array_equal(meshes[5].vertices, stones()[5].vertices)
+
+    mantissa = arrays["mantissa"].copy()
+    mantissa[1000, 1] += 1  # one coordinate off by one last digit
+    bad = save_archive(tmp_path / "bad.npz", kind="stones-dataset", format_version=2,
+                       arrays={**arrays, "mantissa": mantissa}, meta=meta)
+    with pytest.raises(ModelFileError, match=r"bad\.npz: the decoded meshes do not match the checksum"):
+        ds._read(bad)
+    renamed = save_archive(tmp_path / "notes.npz", kind="stones-dataset", format_version=2,
+                           arrays=arrays, meta={**meta, "notes": [[]] * len(meta["notes"])})
+    with pytest.raises(ModelFileError, match="do not match the checksum"):
+        ds._read(renamed)
+
+
+def test_loader_rejects_old_or_incomplete_archives(tmp_path):
+    import grainshape.datasets as ds
+
+    arrays, meta, _ = _embedded_archive()
+    old = save_archive(tmp_path / "v1.npz", kind="stones-dataset", format_version=1,
+                       arrays=arrays, meta=meta)
+    with pytest.raises(ModelFileError, match=r"v1\.npz: has format version 1, whose meshes are not checked"):
+        ds._read(old)
+    partial = {k: v for k, v in arrays.items() if k != "faces"}
+    meta_partial = {k: v for k, v in meta.items() if k != "sha256_of_checked_meshes"}
+    part = save_archive(tmp_path / "part.npz", kind="stones-dataset", format_version=2,
+                        arrays=partial, meta=meta_partial)
+    with pytest.raises(ModelFileError, match="lacks faces, sha256_of_checked_meshes"):
+        ds._read(part)
+    with pytest.raises(ModelFileError, match="no such file"):
+        ds._read(tmp_path / "absent.npz")

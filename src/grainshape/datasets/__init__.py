@@ -12,6 +12,8 @@ size to characterize, model and regenerate.
 from __future__ import annotations
 
 import functools
+import hashlib
+import json
 import os
 from importlib import resources
 from pathlib import Path
@@ -19,39 +21,91 @@ from pathlib import Path
 import numpy as np
 
 from .._files import atomic_write, ensure_output_dir, load_archive
+from ..errors import ModelFileError
 from ..mesh import TriangleMesh
 
 __all__ = ["stones", "citation", "license_text", "provenance_text", "write_stones", "N_STONES"]
 
 N_STONES = 132
 _KIND = "stones-dataset"
-_VERSION = 1
+_VERSION = 2  # 2: meshes stored after check_mesh, with notes and a checksum (1: raw OBJ records)
+_ARRAYS = ("mantissa", "decimals", "faces", "vertex_offsets", "face_offsets")
 
 
 def _data(name: str):
     return resources.files(__name__).joinpath("data", name)
 
 
-@functools.lru_cache(maxsize=1)
-def _load() -> tuple[TriangleMesh, ...]:
-    from ..io import check_mesh
+def _checksum(vertices: np.ndarray, faces: np.ndarray, vertex_offsets: np.ndarray,
+              face_offsets: np.ndarray, names, notes) -> str:
+    """SHA-256 (hex) of the decoded meshes: everything :func:`stones` builds them from.
 
-    with resources.as_file(_data("stones.npz")) as path:
-        arrays, meta, _ = load_archive(path, kind=_KIND, max_version=_VERSION)
+    Parameters
+    ----------
+    vertices : (V, 3) float array
+        All stones' vertices, concatenated (hashed as little-endian float64).
+    faces : (F, 3) int array
+        All stones' faces, 0-based indices local to each stone (hashed as little-endian int64).
+    vertex_offsets, face_offsets : (G + 1,) int arrays
+        Where each stone's rows start and end.
+    names : sequence of str
+    notes : sequence of sequences of str
+        Names and repair notes of the G stones.
+    """
+    digest = hashlib.sha256()
+    for arr, dtype in ((vertices, "<f8"), (faces, "<i8"), (vertex_offsets, "<i8"),
+                       (face_offsets, "<i8")):
+        digest.update(np.ascontiguousarray(arr, dtype=dtype).tobytes())
+    digest.update(json.dumps([list(names), [list(n) for n in notes]]).encode("utf-8"))
+    return digest.hexdigest()
+
+
+def _read(path: str | os.PathLike) -> tuple[TriangleMesh, ...]:
+    """The stones of an archive written by ``tools/build_dataset.py`` (format 2).
+
+    The archive holds the meshes as :func:`grainshape.io.check_mesh` left them, so nothing is
+    repaired here; the checksum of the decoded arrays, names and notes must equal the one the tool
+    stored, which guarantees that the meshes are bit for bit the checked ones.
+
+    Raises
+    ------
+    ModelFileError
+        Missing, corrupt or foreign file, an older format (meshes not checked), missing arrays or
+        header fields, or a checksum that does not match.
+    """
+    arrays, meta, version = load_archive(path, kind=_KIND, max_version=_VERSION)
+    if version < 2:
+        raise ModelFileError(path, f"has format version {version}, whose meshes are not checked; "
+                                   "rebuild it with tools/build_dataset.py")
+    missing = [k for k in _ARRAYS if k not in arrays]
+    missing += [k for k in ("names", "notes", "sha256_of_checked_meshes") if k not in meta]
+    if missing:
+        raise ModelFileError(path, f"lacks {', '.join(missing)}; rebuild it with tools/build_dataset.py")
     vertices = arrays["mantissa"] / 10.0 ** arrays["decimals"].astype(np.float64)
     faces = arrays["faces"].astype(np.int64)
     vo, fo = arrays["vertex_offsets"], arrays["face_offsets"]
+    names, notes = meta["names"], meta["notes"]
+    if _checksum(vertices, faces, vo, fo, names, notes) != meta["sha256_of_checked_meshes"]:
+        raise ModelFileError(path, "the decoded meshes do not match the checksum stored with them "
+                                   "(altered file?); rebuild it with tools/build_dataset.py")
     unit = meta.get("unit", "cm")
-    out = []
-    for i, name in enumerate(meta["names"]):  # 132 meshes: assembling objects, arrays come batched
-        mesh = TriangleMesh(vertices[vo[i]:vo[i + 1]], faces[fo[i]:fo[i + 1]], name=name, unit=unit,
-                            source=f"grainshape:stones/{name}")
-        out.append(check_mesh(mesh))
-    return tuple(out)
+    # 132 meshes: assembling objects, the arrays were decoded and verified in one batch
+    return tuple(TriangleMesh(vertices[vo[i]:vo[i + 1]], faces[fo[i]:fo[i + 1]], name=name,
+                              unit=unit, source=f"grainshape:stones/{name}", notes=tuple(note))
+                 for i, (name, note) in enumerate(zip(names, notes, strict=True)))
+
+
+@functools.lru_cache(maxsize=1)
+def _load() -> tuple[TriangleMesh, ...]:
+    with resources.as_file(_data("stones.npz")) as path:
+        return _read(path)
 
 
 def stones() -> list[TriangleMesh]:
     """The 132 embedded stones, checked exactly like files read by :func:`grainshape.io.load_grain`.
+
+    The embedded archive stores the meshes after :func:`grainshape.io.check_mesh` (with its repair
+    notes) and a checksum of them, verified on loading; no repair runs here.
 
     Returns
     -------
