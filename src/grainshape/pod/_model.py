@@ -15,6 +15,8 @@ once in ``docs/architecture.md``: ``error(k) = sum_{i>k} lambda_i / sum_i lambda
 
 from __future__ import annotations
 
+import contextlib
+import functools
 import json
 import numbers
 import os
@@ -31,6 +33,34 @@ __all__ = ["ShapeModel", "EnergyCurve"]
 _KIND = "shape-model"
 _FORMAT_VERSION = 1
 _METHODS = ("auto", "snapshots", "direct")
+# blas_threads="auto": one BLAS thread when G * M * min(G, M) is below this (the 132 x 500 stones are
+# 8.7e6; 1000 x 2000 is 2e9). Measured with tests/datasets/bench_row1.py and docs/performance.md:
+# small fits gain nothing from a second thread on an idle machine and are 4-25x slower with it
+# when the cores are shared.
+_SMALL_WORK = 1e8
+
+
+@functools.cache
+def _blas_controller():
+    """A cached ``threadpoolctl.ThreadpoolController`` (None without threadpoolctl).
+
+    Building one inspects the loaded libraries (about 1 ms); limiting through it costs ~30 us.
+    """
+    try:
+        from threadpoolctl import ThreadpoolController
+    except ImportError:
+        return None
+    return ThreadpoolController()
+
+
+def _blas_limit(threads, work: float):
+    """Context manager limiting BLAS to ``threads`` (``"auto"``: 1 for small ``work``, else as is)."""
+    if threads == "auto":
+        threads = 1 if work < _SMALL_WORK else None
+    controller = None if threads is None else _blas_controller()
+    if controller is None:
+        return contextlib.nullcontext()
+    return controller.limit(limits=int(threads), user_api="blas")
 
 
 class EnergyCurve(NamedTuple):
@@ -130,6 +160,13 @@ class ShapeModel:
         (G, M) matrix ``X_w``; cost O(G M min(G, M)), more accurate for tiny singular values.
         ``"auto"`` takes snapshots when ``M > G`` (the usual case: a few hundred grains, 500
         directions) and the direct SVD otherwise. Both give the same model to round-off.
+    blas_threads : int, "auto" or None, default "auto"
+        BLAS threads for the factorizations of :meth:`fit` (through :mod:`threadpoolctl` when it is
+        installed; without it this setting has no effect). An int limits them to that many;
+        ``None`` leaves BLAS as configured; ``"auto"`` uses one thread for small problems
+        (``G * M * min(G, M) < 1e8``, e.g. 132 grains x 500 directions), where a second thread
+        gains nothing and costs a lot when the cores are shared, and leaves larger ones as
+        configured. It changes the run time only, not the model beyond round-off.
 
     Attributes
     ----------
@@ -162,13 +199,20 @@ class ShapeModel:
         Provenance of the training dataset plus how the model was computed.
     """
 
-    def __init__(self, *, centered: bool = True, rank_tol: float = 1e-12, method: str = "auto"):
+    def __init__(self, *, centered: bool = True, rank_tol: float = 1e-12, method: str = "auto",
+                 blas_threads: int | str | None = "auto"):
         if not isinstance(centered, bool | np.bool_):
             raise ParameterError(f"`centered` must be True or False, got {centered!r}")
         if not (isinstance(rank_tol, numbers.Real) and 0.0 <= float(rank_tol) < 1.0):
             raise ParameterError(f"`rank_tol` must be a number in [0, 1), got {rank_tol!r}")
         if method not in _METHODS:
             raise ParameterError(f"`method` must be one of {_METHODS}, got {method!r}")
+        if not (blas_threads is None or blas_threads == "auto"
+                or (isinstance(blas_threads, numbers.Integral)
+                    and not isinstance(blas_threads, bool | np.bool_) and blas_threads >= 1)):
+            raise ParameterError(f"`blas_threads` must be a positive integer, 'auto' or None, "
+                                 f"got {blas_threads!r}")
+        self.blas_threads = blas_threads if blas_threads in (None, "auto") else int(blas_threads)
         self.centered = bool(centered)
         self.rank_tol = float(rank_tol)
         self.method = method
@@ -228,36 +272,38 @@ class ShapeModel:
         floor = 1e-20 * float(((radii**2) @ w).sum())
         if float((xw**2).sum()) <= floor:
             self._no_variance()
-        method = self.method
-        if method == "auto":
-            method = "snapshots" if m > n_grains else "direct"
-        if method == "snapshots":
-            # Method of snapshots: eigenvectors U of the (G, G) Gram matrix give the row space of
-            # X_w as Q = orth(X_w^T U). Modes of tiny singular values lose accuracy through the
-            # squaring (error ~ eps s_1^2 / s_i^2), so one Rayleigh-Ritz step follows: the thin SVD
-            # of the (G, K) matrix X_w Q, whose right vectors rotate Q into the modes with
-            # direct-SVD accuracy at O(G M K) extra cost.
-            vals, vecs = np.linalg.eigh(xw @ xw.T)
-            vals, vecs = vals[::-1], vecs[:, ::-1]
-            keep = vals > self.rank_tol * vals[0]
-            v0 = (vecs[:, keep].T @ xw) / np.sqrt(vals[keep])[:, None]  # (K, M), nearly orthonormal
-            # Cholesky QR: v0 is orthonormal to ~eps s_1^2 / s_K^2, so its Gram is well conditioned
-            try:
-                chol = np.linalg.cholesky(v0 @ v0.T)
-            except np.linalg.LinAlgError:  # cannot happen for rank_tol >~ 1e-14; stay correct
-                method = "direct"
-            else:
-                q = np.linalg.solve(chol, v0)  # (K, M) orthonormal rows spanning the row space
-                _, s_all, wt = np.linalg.svd(xw @ q.T, full_matrices=False)
-                vt = wt @ q
-        if method == "direct":
-            _, s_all, vt = np.linalg.svd(xw, full_matrices=False)
-        lam = s_all**2
-        keep = lam > self.rank_tol * lam[0]
-        s, vw = s_all[keep], vt[keep]
-        modes = vw / sqrt_w
-        modes *= _flip_signs(modes)[:, None]
-        coefficients = ((radii - mean) * w) @ modes.T
+        # the small dense factorizations below run faster on one BLAS thread (see blas_threads)
+        with _blas_limit(self.blas_threads, float(n_grains) * m * min(n_grains, m)):
+            method = self.method
+            if method == "auto":
+                method = "snapshots" if m > n_grains else "direct"
+            if method == "snapshots":
+                # Method of snapshots: eigenvectors U of the (G, G) Gram matrix give the row space of
+                # X_w as Q = orth(X_w^T U). Modes of tiny singular values lose accuracy through the
+                # squaring (error ~ eps s_1^2 / s_i^2), so one Rayleigh-Ritz step follows: the thin SVD
+                # of the (G, K) matrix X_w Q, whose right vectors rotate Q into the modes with
+                # direct-SVD accuracy at O(G M K) extra cost.
+                vals, vecs = np.linalg.eigh(xw @ xw.T)
+                vals, vecs = vals[::-1], vecs[:, ::-1]
+                keep = vals > self.rank_tol * vals[0]
+                v0 = (vecs[:, keep].T @ xw) / np.sqrt(vals[keep])[:, None]  # (K, M), nearly orthonormal
+                # Cholesky QR: v0 is orthonormal to ~eps s_1^2 / s_K^2, so its Gram is well conditioned
+                try:
+                    chol = np.linalg.cholesky(v0 @ v0.T)
+                except np.linalg.LinAlgError:  # cannot happen for rank_tol >~ 1e-14; stay correct
+                    method = "direct"
+                else:
+                    q = np.linalg.solve(chol, v0)  # (K, M) orthonormal rows spanning the row space
+                    _, s_all, wt = np.linalg.svd(xw @ q.T, full_matrices=False)
+                    vt = wt @ q
+            if method == "direct":
+                _, s_all, vt = np.linalg.svd(xw, full_matrices=False)
+            lam = s_all**2
+            keep = lam > self.rank_tol * lam[0]
+            s, vw = s_all[keep], vt[keep]
+            modes = vw / sqrt_w
+            modes *= _flip_signs(modes)[:, None]
+            coefficients = ((radii - mean) * w) @ modes.T
         denom = n_grains - 1 if self.centered else n_grains
 
         self.mean_ = mean
