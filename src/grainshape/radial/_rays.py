@@ -14,7 +14,10 @@ Engines (both return float64 distances that agree to rounding):
     triangles Embree reports are then refined in float64: the ray is intersected exactly
     (Moller-Trumbore) with the reported triangle and the triangles sharing a vertex with it, and
     the valid hit nearest to Embree's estimate is kept, so the result does not carry float32
-    error. Millions of faces take seconds.
+    error. The rare rays Embree misses although they cross the surface (through a vertex or
+    along an edge, where its float32 test is not watertight) are recast with the numpy engine.
+    Building the scene for millions of faces takes seconds; :class:`RayScene` keeps it, and
+    then 10,000 directions take milliseconds.
 ``"numpy"``
     Pure numpy / scipy fallback without a rays x faces product. Each triangle's radial projection
     is the spherical triangle of its corner directions, which lies inside the cap centred on
@@ -409,6 +412,11 @@ class RayScene:
         if self.engine == "embree":
             outer, inner = _embree_engine(self._embree, v, faces, d, 1.05 * bound + 1e-9,
                                           self._table)
+            lost = ~np.isfinite(outer) | ~np.isfinite(inner)
+            if lost.any():
+                # Embree's float32 test is not watertight: a ray through a vertex or along an
+                # edge can slip between the triangles. Those rays go to the exact numpy engine.
+                outer[lost], inner[lost] = _numpy_engine(v, faces, d[lost])
         else:
             outer, inner = _numpy_engine(v, faces, d)
         missed = ~np.isfinite(outer) | ~np.isfinite(inner)
