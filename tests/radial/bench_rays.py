@@ -54,7 +54,7 @@ def main(argv=None):
             scene = radial.RayScene(mesh)
             first = scene.cast(d)
             t_first = time.perf_counter() - t0
-            t_reuse = _median(lambda d=d: scene.cast(d), a.repeats)
+            t_reuse = _median(lambda d=d, s=scene: s.cast(d), a.repeats)
             same = np.array_equal(first.radii, radial.cast_radii(mesh, d).radii)
             line += (f" | RayScene build + first cast {t_first * 1e3:8.1f} ms"
                      f" | reused scene {t_reuse * 1e3:7.1f} ms | identical to cast_radii: {same}")
