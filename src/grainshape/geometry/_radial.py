@@ -28,6 +28,12 @@ and the per-grain work is a few array passes over ``(F, g)`` blocks of grains (`
   the Qhull speed options of :data:`QHULL_OPTIONS` save 10-15 %; "Qbb Qt" would be wrong (scipy
   1.17 then returns the volume of the rescaled points: 4 instead of 6 for a 1 x 2 x 3 box).
 
+* volume and area: when numba is installed (optional), one compiled pass over the faces
+  accumulates both for every grain of the chunk (:func:`_volume_area_loops`, no ``(F, g)``
+  temporaries), whatever the selection (so every selection gives the same numbers); without
+  numba, or with ``GRAINSHAPE_NO_NUMBA=1`` in the environment, the numpy passes above. The two
+  agree to a few ulps (another summation order).
+
 Every result agrees with the tetrahedron sums and Qhull on all points of the first
 implementation to about 1e-14 relative (tests/geometry/test_radial_fast.py).
 """
@@ -35,6 +41,7 @@ implementation to about 1e-14 relative (tests/geometry/test_radial_fast.py).
 from __future__ import annotations
 
 import functools
+import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -216,8 +223,26 @@ class Kernel:
         """
         top = self.top
         out = ChunkResult()
+        jit = _jit_kernel() if (volume or area or extents) else None
         f = top.faces
         ra, rb, rc, j, _ = self._face
+        if jit is not None:
+            # volume and area of every selection from the same compiled pass: the same numbers
+            # whatever else is asked for
+            vol, ar = np.empty(rt.shape[1]), np.empty(rt.shape[1])
+            jit(rt, f, top.det, top.cross, vol, ar)
+            out.volume = vol if (volume or extents) else None
+            out.area = ar if area else None
+            if extents:
+                for col, r in enumerate((ra, rb, rc)):
+                    np.take(rt, f[:, col], axis=0, out=r, mode="clip")
+                np.multiply(ra, rb, out=j)
+                j *= rc
+                j *= top.det[:, None]                                # J_f
+                out.extents = self._extents(rt, vol)
+            if convex and top.tiling:
+                out.convex = self._no_reflex_edge(rt)
+            return out
         np.take(rt, f[:, 0], axis=0, out=ra, mode="clip")
         np.take(rt, f[:, 1], axis=0, out=rb, mode="clip")
         np.take(rt, f[:, 2], axis=0, out=rc, mode="clip")
@@ -292,6 +317,51 @@ class Kernel:
             convex[left] = ~_any_reflex(np.ascontiguousarray(rt[:, left]), top.edges,
                                         top.edge_det)
         return convex
+
+
+def _volume_area_loops(rt, faces, det, cross, volume, area):
+    """Volume and area of the ``g`` radial meshes of ``rt (M, g)``, into ``volume, area (g,)``.
+
+    One pass over the faces; the inner loop runs over the grains (contiguous in ``rt``), so it
+    vectorises once compiled by numba (:func:`_jit_kernel`). Pure Python otherwise: far too slow
+    to be called uncompiled except on tiny inputs (the tests do, to check the arithmetic).
+    """
+    g = rt.shape[1]
+    for k in range(g):
+        volume[k] = 0.0
+        area[k] = 0.0
+    for f in range(faces.shape[0]):
+        a, b, c = faces[f, 0], faces[f, 1], faces[f, 2]
+        dt = det[f]
+        x0, x1, x2 = cross[f, 0, 0], cross[f, 0, 1], cross[f, 0, 2]
+        y0, y1, y2 = cross[f, 1, 0], cross[f, 1, 1], cross[f, 1, 2]
+        z0, z1, z2 = cross[f, 2, 0], cross[f, 2, 1], cross[f, 2, 2]
+        for k in range(g):
+            ra, rb, rc = rt[a, k], rt[b, k], rt[c, k]
+            bc, ca, ab = rb * rc, rc * ra, ra * rb
+            volume[k] += ab * rc * dt
+            nx = x0 * bc + x1 * ca + x2 * ab
+            ny = y0 * bc + y1 * ca + y2 * ab
+            nz = z0 * bc + z1 * ca + z2 * ab
+            area[k] += np.sqrt(nx * nx + ny * ny + nz * nz)
+    for k in range(g):
+        volume[k] /= 6.0
+        area[k] /= 2.0
+
+
+@functools.lru_cache(maxsize=1)
+def _jit_kernel():
+    """The numba-compiled :func:`_volume_area_loops`, or None (numba not installed, or the
+    environment variable ``GRAINSHAPE_NO_NUMBA`` set to a non-empty value other than ``0``)."""
+    if os.environ.get("GRAINSHAPE_NO_NUMBA", "0") not in ("", "0"):
+        return None
+    try:
+        import numba
+    except ImportError:
+        return None
+    # no fastmath: the sums keep IEEE semantics (results within a few ulps of the numpy path);
+    # no cache: a cache directory may be read-only, and compiling takes about a second
+    return numba.njit(nogil=True, boundscheck=False)(_volume_area_loops)
 
 
 def _any_reflex(rt: np.ndarray, edges: np.ndarray, k: np.ndarray) -> np.ndarray:
