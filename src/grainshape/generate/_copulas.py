@@ -278,7 +278,7 @@ class GaussianCopula:
         n = _check_count(n)
         rng = np.random.default_rng(rng)
         z = rng.standard_normal((n, self.dim_)) @ self._chol.T
-        return special.ndtr(z)
+        return special.ndtr(z, out=z)          # in place: one (n, K) array less per batch
 
     def to_arrays(self) -> dict[str, np.ndarray]:
         _check_fitted(self)
