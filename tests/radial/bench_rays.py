@@ -6,12 +6,13 @@ Run from the repository root::
 
 Prints, for 500 and 10,000 directions, the median wall time of ``cast_radii`` (every call
 builds its scene) and of ``RayScene.cast`` on a scene built once,
-plus the time of building the scene and its first cast.
+plus the time of building the scene and its first cast (wall and process CPU times).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import sys
 import time
@@ -23,12 +24,14 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
 
 
 def _median(fn, repeats):
-    times = []
+    """Median wall and CPU (this process, all threads) times of ``repeats`` calls, in ms."""
+    wall, cpu = [], []
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
+        wall.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
+    return f"{statistics.median(wall) * 1e3:7.1f} ms (cpu {statistics.median(cpu) * 1e3:7.1f})"
 
 
 def main(argv=None):
@@ -41,23 +44,25 @@ def main(argv=None):
     p.add_argument("--repeats", type=int, default=5)
     a = p.parse_args(argv)
     mesh = dense_mesh(a.subdivisions)
-    print(f"mesh: {len(mesh.faces):,} faces, {len(mesh.vertices):,} vertices")
+    print(f"mesh: {len(mesh.faces):,} faces, {len(mesh.vertices):,} vertices; "
+          f"load average {os.getloadavg()[0]:.2f}")
     g = np.random.default_rng(0)
     for m in (500, 10_000):
         d = g.standard_normal((m, 3))
         d /= np.linalg.norm(d, axis=1)[:, None]
         radial.cast_radii(mesh, d)                                        # warm-up
         t_call = _median(lambda d=d: radial.cast_radii(mesh, d), a.repeats)
-        line = f"{m:>6} directions: cast_radii {t_call * 1e3:8.1f} ms"
+        line = f"{m:>6} directions: cast_radii {t_call}"
         if hasattr(radial, "RayScene"):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             scene = radial.RayScene(mesh)
             first = scene.cast(d)
-            t_first = time.perf_counter() - t0
+            t_first = (f"{(time.perf_counter() - t0) * 1e3:7.1f} ms "
+                       f"(cpu {(time.process_time() - c0) * 1e3:7.1f})")
             t_reuse = _median(lambda d=d, s=scene: s.cast(d), a.repeats)
             same = np.array_equal(first.radii, radial.cast_radii(mesh, d).radii)
-            line += (f" | RayScene build + first cast {t_first * 1e3:8.1f} ms"
-                     f" | reused scene {t_reuse * 1e3:7.1f} ms | identical to cast_radii: {same}")
+            line += (f" | RayScene(mesh) + first cast {t_first}"
+                     f" | reused scene {t_reuse} | identical to cast_radii: {same}")
         print(line)
 
 
