@@ -359,9 +359,13 @@ def _jit_kernel():
         import numba
     except ImportError:
         return None
-    # no fastmath: the sums keep IEEE semantics (results within a few ulps of the numpy path);
-    # no cache: a cache directory may be read-only, and compiling takes about a second
-    return numba.njit(nogil=True, boundscheck=False)(_volume_area_loops)
+    # no fastmath: the sums keep IEEE semantics (results within a few ulps of the numpy path).
+    # Compiling takes 1-2 s: the machine code is cached on disk (next to this file, or in the
+    # user's cache directory when that is read-only) so only the first process pays it.
+    try:
+        return numba.njit(nogil=True, boundscheck=False, cache=True)(_volume_area_loops)
+    except RuntimeError:        # no writable cache location: compile in every process
+        return numba.njit(nogil=True, boundscheck=False)(_volume_area_loops)
 
 
 def _any_reflex(rt: np.ndarray, edges: np.ndarray, k: np.ndarray) -> np.ndarray:
