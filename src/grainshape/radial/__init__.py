@@ -1,7 +1,8 @@
 """Radial distance functions r(direction) of grains, and the radial dataset.
 
 * :func:`cast_radii` -> :class:`RaySample`: outermost surface crossing along unit directions,
-  with a flag for rays that cross more than once (engines "embree" and "numpy").
+  with a flag for rays that cross more than once (engines "embree" and "numpy");
+  :class:`RayScene` keeps the ray-casting scene of one mesh for repeated casts.
 * :func:`interpolate` / :func:`interpolation_matrix`: linear (barycentric) interpolation from one
   direction set's triangulation onto other directions (B1 -> B2).
 * :class:`RadialDataset`: radii (grains x directions) of aligned grains, exact properties of the
@@ -12,10 +13,11 @@
 
 from ._dataset import CSV_COLUMNS, RadialDataset, build_dataset, radial_mesh
 from ._interpolate import interpolate, interpolation_matrix
-from ._rays import ENGINES, RaySample, cast_radii
+from ._rays import ENGINES, RayScene, RaySample, cast_radii
 
 __all__ = [
     "RaySample",
+    "RayScene",
     "cast_radii",
     "ENGINES",
     "interpolate",
