@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from grainshape._files import atomic_write, save_archive
-from grainshape.datasets import _checksum
+from grainshape.datasets import _checksum, _decode
 from grainshape.io import load_grain
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -43,7 +43,7 @@ def _fixed_point(values: np.ndarray, where: str) -> tuple[np.ndarray, np.ndarray
     mantissa = np.array([int(t.replace(".", "")) for t in texts], dtype=np.int64)
     if decimals.max() > 22 or np.abs(mantissa).max() > np.iinfo(np.int32).max:
         raise SystemExit(f"{where}: coordinates too long for the compact copy")
-    back = mantissa / 10.0 ** decimals.astype(np.float64)
+    back = _decode(mantissa, decimals)
     if not np.array_equal(back, flat):
         raise SystemExit(f"{where}: the fixed-point copy differs from the coordinates read")
     return mantissa.astype(np.int32).reshape(-1, 3), decimals.astype(np.int8).reshape(-1, 3)
@@ -70,7 +70,7 @@ def build(source: Path = DEFAULT_SOURCE, dest: Path = DEST) -> Path:
     arrays = {"mantissa": np.concatenate(mant), "decimals": np.concatenate(dec),
               "faces": np.concatenate(faces), "vertex_offsets": np.array(v_off, np.int64),
               "face_offsets": np.array(f_off, np.int64)}
-    vertices = arrays["mantissa"] / 10.0 ** arrays["decimals"].astype(np.float64)
+    vertices = _decode(arrays["mantissa"], arrays["decimals"])
     checksum = _checksum(vertices, arrays["faces"], arrays["vertex_offsets"],
                                 arrays["face_offsets"], names, notes)
     dest.mkdir(parents=True, exist_ok=True)

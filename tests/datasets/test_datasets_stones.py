@@ -6,6 +6,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from grainshape._files import load_archive, save_archive
 from grainshape.datasets import citation, license_text, provenance_text, stones, write_stones
@@ -152,3 +154,26 @@ def test_loader_rejects_old_or_incomplete_archives(tmp_path):
         ds._read(part)
     with pytest.raises(ModelFileError, match="no such file"):
         ds._read(tmp_path / "absent.npz")
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.integers(-(2**31) + 1, 2**31 - 1), st.integers(0, 9))
+def test_decode_is_the_correctly_rounded_decimal(mantissa, decimals):
+    import grainshape.datasets as ds
+
+    text = str(abs(mantissa)).rjust(decimals + 1, "0")
+    text = ("-" if mantissa < 0 else "") + (text[:-decimals] + "." + text[-decimals:] if decimals else text)
+    got = ds._decode(np.array([[mantissa] * 3]), np.array([[decimals] * 3], np.int8))
+    assert got[0, 0] == float(text)  # Python's parser is correctly rounded
+
+
+def test_loader_rejects_bad_decimals(tmp_path):
+    import grainshape.datasets as ds
+
+    arrays, meta, _ = _embedded_archive()
+    dec = arrays["decimals"].copy()
+    dec[3, 0] = 40
+    bad = save_archive(tmp_path / "dec.npz", kind="stones-dataset", format_version=2,
+                       arrays={**arrays, "decimals": dec}, meta=meta)
+    with pytest.raises(ModelFileError, match=r"dec\.npz: has numbers of decimals outside 0\.\.22"):
+        ds._read(bad)

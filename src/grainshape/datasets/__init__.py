@@ -36,6 +36,15 @@ def _data(name: str):
     return resources.files(__name__).joinpath("data", name)
 
 
+# 10**k as exact float64 (5**22 < 2**53), independent of the platform's pow()
+_POW10 = np.array([float(10**k) for k in range(23)])
+
+
+def _decode(mantissa: np.ndarray, decimals: np.ndarray) -> np.ndarray:
+    """(V, 3) float64 ``mantissa / 10**decimals``: the correctly rounded decimal, bit for bit."""
+    return mantissa.astype(np.float64) / _POW10[decimals.astype(np.intp)]
+
+
 def _checksum(vertices: np.ndarray, faces: np.ndarray, vertex_offsets: np.ndarray,
               face_offsets: np.ndarray, names, notes) -> str:
     """SHA-256 (hex) of the decoded meshes: everything :func:`stones` builds them from.
@@ -81,7 +90,11 @@ def _read(path: str | os.PathLike) -> tuple[TriangleMesh, ...]:
     missing += [k for k in ("names", "notes", "sha256_of_checked_meshes") if k not in meta]
     if missing:
         raise ModelFileError(path, f"lacks {', '.join(missing)}; rebuild it with tools/build_dataset.py")
-    vertices = arrays["mantissa"] / 10.0 ** arrays["decimals"].astype(np.float64)
+    if arrays["decimals"].size and not 0 <= int(arrays["decimals"].min()) <= int(
+            arrays["decimals"].max()) < len(_POW10):
+        raise ModelFileError(path, "has numbers of decimals outside 0..22; rebuild it with "
+                                   "tools/build_dataset.py")
+    vertices = _decode(arrays["mantissa"], arrays["decimals"])
     faces = arrays["faces"].astype(np.int64)
     vo, fo = arrays["vertex_offsets"], arrays["face_offsets"]
     names, notes = meta["names"], meta["notes"]
