@@ -111,6 +111,9 @@ class EmpiricalMarginal:
         cols.setflags(write=False)
         self._sorted = cols
         self.n = cols.shape[0]
+        # column k's order statistics at [k n, (k + 1) n): one flat take serves every column
+        self._flat = np.ascontiguousarray(cols.T).ravel()
+        self._offsets = np.arange(cols.shape[1], dtype=np.intp) * self.n - 1
         self.bandwidth_ = None
         if kind == "kde":
             self._setup_kde(bandwidth)
@@ -178,8 +181,13 @@ class EmpiricalMarginal:
         n, kcols = self.n, cols.shape[-1]
         ar = np.arange(kcols)
         if self.kind == "exact":
-            idx = np.clip(np.ceil(cols * n - _CEIL_TOL), 1, n).astype(np.int64) - 1
-            out = self._sorted[idx, ar]
+            t = cols * n                      # ceil(u n - tol) clipped to [1, n], in place
+            t -= _CEIL_TOL
+            np.ceil(t, out=t)
+            np.clip(t, 1, n, out=t)
+            idx = t.astype(np.intp)
+            idx += self._offsets              # 0-based rank + column offset, flat
+            out = np.take(self._flat, idx)
         elif self.kind == "interpolated":
             # Fractional (1-based) rank at which the quantile function passes through u.
             pos = cols * n + 0.5 if self.positions == "hazen" else cols * (n + 1)
