@@ -265,15 +265,15 @@ class ShapeModel:
             names = tuple(f"grain_{i:03d}" for i in range(n_grains))
         w = (np.full(m, 4.0 * np.pi / m) if weights is None else _check_weights(weights, m))
 
-        mean = radii.mean(axis=0) if self.centered else np.zeros(m)
-        sqrt_w = np.sqrt(w)
-        xw = (radii - mean) * sqrt_w
-        # Variation below 1e-10 of the radii (RMS) is round-off of the mean, not shape.
-        floor = 1e-20 * float(((radii**2) @ w).sum())
-        if float((xw**2).sum()) <= floor:
-            self._no_variance()
-        # the small dense factorizations below run faster on one BLAS thread (see blas_threads)
+        # small dense products and factorizations run faster on one BLAS thread (see blas_threads)
         with _blas_limit(self.blas_threads, float(n_grains) * m * min(n_grains, m)):
+            mean = radii.mean(axis=0) if self.centered else np.zeros(m)
+            sqrt_w = np.sqrt(w)
+            xw = (radii - mean) * sqrt_w
+            # Variation below 1e-10 of the radii (RMS) is round-off of the mean, not shape.
+            floor = 1e-20 * float(((radii**2) @ w).sum())
+            if float((xw**2).sum()) <= floor:
+                self._no_variance()
             method = self.method
             if method == "auto":
                 method = "snapshots" if m > n_grains else "direct"
