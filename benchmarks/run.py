@@ -182,7 +182,7 @@ def row1(cfg: Config) -> list[Row]:
 
 
 def row2(cfg: Config) -> list[Row]:
-    from grainshape.radial import cast_radii
+    from grainshape.radial import RayScene, cast_radii
     from grainshape.sphere import fibonacci
 
     mesh = _data.dense_mesh(cfg.subdivisions)
@@ -217,11 +217,22 @@ def row2(cfg: Config) -> list[Row]:
             check = np.asarray(cast_radii(mesh, sub).radii)
             r.notes[-1] += f"; |cast_radii - brute force| <= {np.nanmax(np.abs(check - mt)):.1e}"
     d = fibonacci(10_000).directions
+    scene = RayScene(mesh)
+    scene.cast(d)  # builds the scene and its BVH once
+    t = timeit(lambda: scene.cast(d), repeats=cfg.repeats)
+    r = Row("2c", f"RayScene reused, {n_faces:,} faces, 10,000 directions",
+            time=t.median, runs=t.runs, cpu=t.cpu, baseline=per_ray * 10_000,
+            baseline_kind="extrap", target="< 50 ms", met=t.median < 0.050)
+    r.notes.append("row 2c: the same casts as row 2b from a scene kept between calls "
+                   "(grainshape.radial.RayScene); results bit-identical to cast_radii")
+    if not np.array_equal(np.asarray(t.result.radii), np.asarray(cast_radii(mesh, d).radii)):
+        r.status = "error: RayScene and cast_radii disagree"
+    rows.append(r)
     try:
         parts = [_kernels.embree_breakdown(mesh.vertices, mesh.faces, d)
                  for _ in range(max(1, cfg.repeats // 2))]
         med = {k: float(np.median([p[k] for p in parts])) for k in parts[0]}
-        rows[-1].notes.append(
+        rows[-2].notes.append(
             f"row 2b: Embree alone on this mesh (embreex directly, benchmarks/_kernels.py): "
             f"scene {fmt_time(med['build'])}, BVH build at first query "
             f"{fmt_time(med['commit'])}, then 2 x 10,000 rays {fmt_time(med['query'])} "
