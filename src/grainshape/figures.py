@@ -153,7 +153,8 @@ def study_figures(dataset, model, study, *, generated_table: dict | None = None,
                      f"Surface, volume and mean radius of the {len(dataset.names)} real grains "
                      f"(radial meshes) against {n_gen} generated grains.",
                      lambda: plot.generated_distributions_figure(real_radial, generated_table,
-                                                                 ks=generated_ks, unit=unit)))
+                                                                 ks=generated_ks, ks_label="KS p",
+                                                                 unit=unit)))
     if generated_meshes:
         n_real = min(n_gallery, len(dataset.names))
         real = [_mesh(dataset.radii[i], ds, dataset.names[i]) for i in range(n_real)]

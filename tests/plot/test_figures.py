@@ -181,6 +181,8 @@ def test_generated_distributions_figure_shares_bins_and_writes_ks(rng):
     assert len(axes) == 3
     texts = [t.get_text() for ax in axes for t in ax.texts]
     assert texts == ["KS: 0.950", "KS: 0.500"]
+    _, axes = gp.generated_distributions_figure(real, gen, ks={"area": 0.95}, ks_label="KS p")
+    assert [t.get_text() for ax in axes for t in ax.texts] == ["KS p: 0.950"]
     (legend,) = fig.legends
     assert [t.get_text() for t in legend.get_texts()] == ["real (40)", "generated (10,000)"]
     # the real histogram (filled bars) and the generated one (one step polygon) share edges

@@ -144,8 +144,8 @@ def reconstruction_distributions_figure(real, reconstructed, *,
 
 def generated_distributions_figure(real, generated, *,
                                    descriptors=("area", "volume", "mean_radius"),
-                                   kind: str = "histogram", bins="auto", ks=None, unit: str = "",
-                                   fig=None):
+                                   kind: str = "histogram", bins="auto", ks=None,
+                                   ks_label: str = "KS", unit: str = "", fig=None):
     """Descriptor distributions of the real grains against a generated set (paper Fig. 9).
 
     Parameters
@@ -163,6 +163,8 @@ def generated_distributions_figure(real, generated, *,
     ks : mapping of str to float, optional
         A Kolmogorov-Smirnov result per descriptor (from ``grainshape.validate``), written in the
         panel; this function computes no statistics itself.
+    ks_label : str
+        What the ``ks`` values are, written before them ("KS p" for p-values).
     unit : str
         Length unit of the grains.
     fig : matplotlib.figure.Figure, optional
@@ -211,7 +213,7 @@ def generated_distributions_figure(real, generated, *,
                       ylabel="cumulative fraction [-]" if kind == "ecdf" else "density",
                       title=st.DESCRIPTORS.get(name, (name,))[0])
         if ks is not None and name in ks:
-            ax.text(0.97, 0.95, f"KS: {float(ks[name]):.3f}", transform=ax.transAxes,
+            ax.text(0.97, 0.95, f"{ks_label}: {float(ks[name]):.3f}", transform=ax.transAxes,
                     ha="right", va="top", fontsize=st.font("legend"),
                     bbox={"boxstyle": "round,pad=0.3", "fc": "white", "ec": "#cccccc"})
     _figure_legend(fig, axes[0])
