@@ -260,3 +260,16 @@ def test_generate_recommended_preset_and_explicit_options(study, tmp_path):
                  "--output", str(out2), "-q"]) == 0
     gen2 = GrainGenerator.load(out2 / "generator.npz")
     assert gen2.normalize is None and gen2.n_modes == 3 and gen2.transform == "log"
+
+
+def test_generate_basic_properties(study, tmp_path):
+    full, basic = tmp_path / "full", tmp_path / "basic"
+    for out, extra in ((full, []), (basic, ["--properties", "basic"])):
+        assert main(["generate", str(study), "--count", "30", "--seed", "5", "--format", "none",
+                     "--output", str(out), "-q", *extra]) == 0
+    a, b = _csv(full / "properties.csv"), _csv(basic / "properties.csv")
+    assert list(a[0]) == list(b[0])  # same columns
+    for ra, rb in zip(a, b, strict=True):
+        for key in ("volume", "area", "mean_radius", "equivalent_diameter", "sphericity"):
+            assert float(rb[key]) == pytest.approx(float(ra[key]), rel=1e-12)
+        assert rb["convexity"] == "nan" and float(ra["convexity"]) <= 1.0

@@ -146,13 +146,17 @@ def build_parser() -> argparse.ArgumentParser:
         epilog=_examples("""
             grainshape generate study/model.npz --count 1000 --seed 7 --output gen --format stl
             grainshape generate study --count 300 --format yade --max-vertices 64 --output dem
-            grainshape generate study --count 1000000 --format none --output big   # properties only
+            grainshape generate study --count 1000000 --format none --properties basic --output big
         """),
     )
     p.add_argument("model", metavar="MODEL", help="model.npz, generator.npz, or a folder holding one")
     p.add_argument("-o", "--output", metavar="DIR", help="output folder (required)")
     _add_generate_options(p, count_default="default 1000")
     _add_export_options(p, default="stl")
+    p.add_argument("--properties", choices=("all", "basic"),
+                   help="descriptors in properties.csv: 'all' (default) or 'basic' (volume, "
+                        "area, mean radius, equivalent diameter, sphericity; no convex hull "
+                        "per grain, far faster for 10^5-10^6 grains; other columns NaN)")
     p.add_argument("--jobs", type=int, metavar="N", help="worker processes")
     p.add_argument("--scheduler", metavar="S", help="'dask' or 'dask:tcp://host:port'")
     _add_common(p)
@@ -490,6 +494,7 @@ def _cmd_generate(args, console: Console) -> int:
                                output=args.output, fmt=_default(args.format, "stl"),
                                max_vertices=args.max_vertices, convex=args.convex,
                                options=_generator_options(args),
+                               properties=_default(args.properties, "all"),
                                jobs=_default(args.jobs, 1), scheduler=args.scheduler,
                                progress=console.progress("generating"))
     _write_config(args.output, "generate", args)

@@ -362,18 +362,29 @@ def find_model_file(path: str | os.PathLike) -> Path:
     return path
 
 
-def generated_properties(generator, generated) -> dict[str, np.ndarray]:
-    """The properties-table columns of a batch of generated grains."""
-    from .geometry import radial_properties
+def generated_properties(generator, generated, *, properties: str = "all") -> dict[str, np.ndarray]:
+    """The properties-table columns of a batch of generated grains.
 
-    table = radial_properties(generated.radii, generator.model.directions_).table()
-    out = {k: np.asarray(table[k], dtype=np.float64) for k in PROPERTY_COLUMNS if k in table}
-    out["non_star_fraction"] = np.zeros(len(generated.radii))  # radial meshes: star by construction
-    return {k: out[k] for k in PROPERTY_COLUMNS}
+    ``properties="basic"`` computes only the descriptors that need neither principal frames nor
+    convex hulls (volume, area, mean radius, equivalent diameter, sphericity); the other columns
+    are NaN. Convexity costs one convex hull per grain (about 1 ms), which dominates for 10^6 grains.
+    """
+    from .geometry import BASIC_DESCRIPTORS, radial_properties
+
+    if properties not in ("all", "basic"):
+        raise ParameterError(f"`properties` must be 'all' or 'basic', got {properties!r}")
+    which = "all" if properties == "all" else BASIC_DESCRIPTORS
+    table = radial_properties(generated.radii, generator.model.directions_,
+                              descriptors=which).table()
+    n = len(generated.radii)
+    out = {k: np.asarray(table[k], dtype=np.float64) if k in table else np.full(n, np.nan)
+           for k in PROPERTY_COLUMNS}
+    out["non_star_fraction"] = np.zeros(n)  # radial meshes: star-shaped by construction
+    return out
 
 
 def _generate_chunk(chunk, *, generator, fmt: str, folder: Path | None,
-                    max_vertices: int | None, convex: bool):
+                    max_vertices: int | None, convex: bool, properties: str):
     """One chunk of :func:`generate`: draw, measure, and write or return the meshes."""
     import dataclasses
 
@@ -381,7 +392,7 @@ def _generate_chunk(chunk, *, generator, fmt: str, folder: Path | None,
 
     grains = generator.sample(chunk.size, chunk.rng())
     grains = dataclasses.replace(grains, first_index=chunk.start)
-    table = generated_properties(generator, grains)
+    table = generated_properties(generator, grains, properties=properties)
     meshes = [] if fmt == "none" else generator.meshes(grains)
     if fmt in ("stl", "obj", "ply"):
         if max_vertices is not None or convex:
@@ -393,8 +404,9 @@ def _generate_chunk(chunk, *, generator, fmt: str, folder: Path | None,
 
 def generate(model_path: str | os.PathLike, *, count: int, seed: int = 0,
              output: str | os.PathLike, fmt: str = "stl", max_vertices: int | None = None,
-             convex: bool = False, options: dict | None = None, jobs: int = 1,
-             scheduler: str | None = None, progress: Progress = None) -> Generation:
+             convex: bool = False, options: dict | None = None, properties: str = "all",
+             jobs: int = 1, scheduler: str | None = None,
+             progress: Progress = None) -> Generation:
     """Generate ``count`` virtual grains from a saved model or generator and write them.
 
     The grains are drawn in fixed chunks of :data:`grainshape.parallel.DEFAULT_CHUNK_SIZE`, chunk
@@ -406,7 +418,8 @@ def generate(model_path: str | os.PathLike, *, count: int, seed: int = 0,
     ``output/properties.csv`` has one row per grain, ``output/generator.npz`` the fitted generator.
     ``options`` are :class:`~grainshape.generate.GrainGenerator` options (``copula``,
     ``marginal``, ``n_modes``, ``energy``, ``normalize``, ``transform``) applied when
-    ``model_path`` is a shape model; a saved generator keeps its own.
+    ``model_path`` is a shape model; a saved generator keeps its own. ``properties="basic"``
+    leaves out the descriptors that need frames or hulls (see :func:`generated_properties`).
     """
     from functools import partial
 
@@ -418,6 +431,8 @@ def generate(model_path: str | os.PathLike, *, count: int, seed: int = 0,
     jobs = _check_int(jobs, "jobs", 1)
     if fmt not in ("stl", "obj", "ply", "yade", "lmgc90", "none"):
         raise ParameterError(f"`fmt` must be one of stl, obj, ply, yade, lmgc90, none, got {fmt!r}")
+    if properties not in ("all", "basic"):
+        raise ParameterError(f"`properties` must be 'all' or 'basic', got {properties!r}")
     if max_vertices is not None:
         max_vertices = _check_int(max_vertices, "max_vertices", 4)
     if fmt in ("yade", "lmgc90") and count > 100_000:
@@ -426,7 +441,7 @@ def generate(model_path: str | os.PathLike, *, count: int, seed: int = 0,
     generator = open_generator(find_model_file(model_path), **dict(options or {}))
     folder = ensure_output_dir(output)
     work = partial(_generate_chunk, generator=generator, fmt=fmt, folder=folder,
-                   max_vertices=max_vertices, convex=convex)
+                   max_vertices=max_vertices, convex=convex, properties=properties)
     try:
         parts = map_chunks(work, count, seed=seed, chunk_size=DEFAULT_CHUNK_SIZE, jobs=jobs,
                            scheduler=scheduler, progress=progress)
