@@ -36,14 +36,16 @@ class StudyFigure:
     figure: object
 
 
-def reconstructed_tables(dataset, model, study) -> dict[float, dict[str, np.ndarray]]:
-    """Descriptors of the grains rebuilt at each error threshold of ``study``."""
+def reconstructed_tables(dataset, model, study, *,
+                         descriptors=("area", "volume", "mean_radius")) -> dict[float, dict]:
+    """``descriptors`` of the grains rebuilt at each error threshold of ``study``."""
     from .geometry import radial_properties
 
     out = {}
     for threshold, k in zip(study.thresholds, study.n_modes, strict=True):
         radii = model.reconstruct(None, int(k))
-        out[float(threshold)] = radial_properties(radii, dataset.directions).table()
+        out[float(threshold)] = radial_properties(radii, dataset.directions,
+                                                  descriptors=descriptors).table()
     return out
 
 
@@ -55,8 +57,8 @@ def _mesh(radii, directions, name=""):
 
 def study_figures(dataset, model, study, *, generated_table: dict | None = None,
                   generated_meshes: Sequence | None = None, generated_ks: dict | None = None,
-                  example: dict | None = None, n_gallery: int = 8,
-                  progress=None) -> list[StudyFigure]:
+                  example: dict | None = None, real_table: dict | None = None,
+                  n_gallery: int = 8, progress=None) -> list[StudyFigure]:
     """Draw every figure of the method.
 
     Parameters
@@ -76,6 +78,9 @@ def study_figures(dataset, model, study, *, generated_table: dict | None = None,
     example : dict, optional
         ``vertices, faces`` of one aligned original grain and its ``b1_directions, b1_radii`` and
         ``b2_radii``, for the radial-sampling figure.
+    real_table : dict of str to (G,) arrays, optional
+        Descriptors of the real grains' radial meshes, when the caller has them already
+        (default: computed here).
     n_gallery : int
         Real and generated grains in the gallery.
     progress : callable, optional
@@ -87,7 +92,8 @@ def study_figures(dataset, model, study, *, generated_table: dict | None = None,
 
     ds = dataset.directions
     unit = dataset.unit
-    real_radial = radial_properties(dataset.radii, ds).table()
+    real_radial = (radial_properties(dataset.radii, ds).table() if real_table is None
+                   else real_table)
     jobs = []
 
     b1 = None

@@ -686,7 +686,8 @@ def load_example(path: Path) -> dict | None:
 
 
 def _generated_sample(model, *, count: int, seed: int, n_meshes: int):
-    """Descriptors of ``count`` grains generated from ``model`` and meshes of the first few.
+    """Descriptors of ``count`` grains generated from ``model`` (None when ``count`` is 0) and
+    meshes of the first ``n_meshes``.
 
     The generator's stream is prefix-stable: the first ``n_meshes`` grains of a seed are the
     first ``n_meshes`` of the ``count`` described.
@@ -695,8 +696,8 @@ def _generated_sample(model, *, count: int, seed: int, n_meshes: int):
     from .geometry import radial_properties
 
     gen = GrainGenerator(model).fit()
-    grains = gen.sample(count, seed)
-    table = radial_properties(grains.radii, model.directions_).table()
+    table = (radial_properties(gen.sample(count, seed).radii, model.directions_).table()
+             if count else None)
     meshes = gen.meshes(gen.sample(n_meshes, seed)) if n_meshes else []
     return table, meshes
 
@@ -731,7 +732,7 @@ def report(folder: str | os.PathLike, *, output: str | os.PathLike | None = None
         mesh_files = sorted(p for p in gen_folder.glob("*") if p.suffix.lower() in
                             (".stl", ".obj", ".ply"))[:8] if gen_folder.is_dir() else []
         gen_meshes = load_grains(mesh_files).grains if mesh_files else \
-            _generated_sample(model, count=1, seed=seed, n_meshes=8)[1]
+            _generated_sample(model, count=0, seed=seed, n_meshes=8)[1]
     else:
         gen_table, gen_meshes = _generated_sample(model, count=count, seed=seed, n_meshes=8)
     from .geometry import radial_properties
@@ -741,7 +742,7 @@ def report(folder: str | os.PathLike, *, output: str | os.PathLike | None = None
     figures = study_figures(dataset, model, study, generated_table=gen_table,
                             generated_meshes=gen_meshes,
                             generated_ks={r.descriptor: r.pvalue for r in ks.rows},
-                            example=example, progress=progress)
+                            example=example, real_table=real_radial, progress=progress)
     fig_dir = ensure_output_dir(folder / "figures")
     images = {}
     for f in figures:
