@@ -463,9 +463,9 @@ def generate(model_path: str | os.PathLike, *, count: int, seed: int = 0,
         generator.save(folder / "generator.npz")
         files["generator.npz"] = folder / "generator.npz"
     except BaseException:
-        if fmt in ("stl", "obj", "ply"):  # no half-written set of grain files
-            for path in folder.glob(f"grain_*.{fmt}"):
-                path.unlink(missing_ok=True)
+        if fmt in ("stl", "obj", "ply"):  # no half-written set: remove this run's grain files
+            for i in range(count):
+                (folder / f"grain_{i:05d}.{fmt}").unlink(missing_ok=True)
         raise
     return Generation(count=count, table=table, names=names,
                       rejection_rate=1.0 - count / drawn, files=files, reduction=reduction)
