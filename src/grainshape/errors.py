@@ -17,6 +17,7 @@ __all__ = [
     "ParameterError",
     "OutputError",
     "InputError",
+    "DEMRunError",
 ]
 
 
@@ -63,3 +64,9 @@ class ParameterError(GrainshapeError, ValueError):
 
 class InputError(GrainshapeError):
     """The inputs as a whole give nothing to work on: every file failed, none matched..."""
+
+
+class DEMRunError(_FileError, RuntimeError):
+    """A DEM program run on an export failed: its process stopped, crashed or timed out, the
+    program refused the export (a release that cannot run it), or its result holds NaN. The path
+    is the export (or the output file) the run is about."""
