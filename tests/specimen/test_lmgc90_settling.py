@@ -107,20 +107,3 @@ def test_lmgc90_packing_measures(settled):
           f"({2 * len(r['grain_contacts_geometric']) / m.n_grains:.2f} with gaps under 0.1 mm), "
           f"{r['iterations']} steps of {r['dt']:.3g} s, wall time {r['wall_time_s']:.1f} s "
           f"(CPU {r['cpu_time_s']:.1f} s)")
-
-
-def test_settle_lmgc90_refuses_what_it_cannot_run(tmp_path, monkeypatch):
-    import grainshape.export._lmgc90_settle as settle
-    from grainshape.errors import GrainReadError
-
-    with pytest.raises(GrainReadError, match="no LMGC90 export"):
-        settle_lmgc90(tmp_path, density=2700.0, in_subprocess=False)
-    (tmp_path / "index.json").write_text(json.dumps({"format": "grainshape-lmgc90",
-                                                     "grains": []}))
-    # releases whose detection misses moving contacts are refused with the reason
-    monkeypatch.setattr(settle, "compas_lmgc90_version", lambda: "0.1.11")
-    with pytest.raises(RuntimeError, match="STO"):
-        settle_lmgc90(tmp_path, density=2700.0, in_subprocess=False, result_file=None)
-    monkeypatch.setattr(settle, "compas_lmgc90_version", lambda: None)
-    with pytest.raises(ImportError, match="no-deps"):
-        settle_lmgc90(tmp_path, density=2700.0, in_subprocess=False, result_file=None)

@@ -31,9 +31,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .._files import atomic_write
+from .. import errors
+from .._files import write_json
 from .._params import check_float, check_int
-from ..errors import GrainReadError, ParameterError
+from ..errors import DEMRunError, GrainReadError, ParameterError
 from ._common import column_side
 
 __all__ = ["settle_lmgc90", "compas_lmgc90_version", "LMGC90_SETTLE_RESULT",
@@ -75,15 +76,50 @@ def _index_path(source) -> Path:
 
 
 def _read_export(index_path: Path):
-    index = json.loads(index_path.read_text(encoding="utf-8"))
-    if index.get("format") != "grainshape-lmgc90":
-        raise GrainReadError(index_path, f"is not a grainshape LMGC90 index: {index.get('format')!r}")
+    """The index and the grains ``(name, vertices, 0-based faces)`` of an LMGC90 export; a
+    :class:`GrainReadError` naming the file for anything that is not a complete export."""
+    import zipfile
+
+    try:
+        index = json.loads(index_path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        raise GrainReadError(index_path, "cannot be read as the JSON index of an LMGC90 export "
+                                         f"({getattr(exc, 'strerror', None) or exc})") from None
+    found = index.get("format") if isinstance(index, dict) else type(index).__name__
+    if found != "grainshape-lmgc90":
+        raise GrainReadError(index_path, f"is not a grainshape LMGC90 index: {found!r}")
+    entries = index.get("grains")
+    if not isinstance(entries, list) or not entries:
+        raise GrainReadError(index_path, "lists no grains (its 'grains' list is missing or empty)")
+    one = 1 if index.get("faces_are_one_based") else 0
     grains = []
-    for g in index["grains"]:
-        with np.load(index_path.parent / g["file"]) as data:
-            v = np.asarray(data["vertices"], dtype=np.float64)
-            f = np.asarray(data["faces"], dtype=np.int64) - (1 if index.get("faces_are_one_based") else 0)
-        grains.append((g["name"], v, f))
+    for k, g in enumerate(entries):
+        if not isinstance(g, dict) or not isinstance(g.get("file"), str) or "name" not in g:
+            raise GrainReadError(index_path, f"grain entry {k} has no 'name' and 'file'")
+        path = index_path.parent / g["file"]
+        try:
+            # opened here: np.load leaves a path it opened open when the archive is broken
+            with open(path, "rb") as handle, np.load(handle, allow_pickle=False) as data:
+                v = np.asarray(data["vertices"], dtype=np.float64)
+                f = np.asarray(data["faces"], dtype=np.int64) - one
+        except FileNotFoundError:
+            raise GrainReadError(path, f"missing (grain {g['name']!r} of {index_path.name})") \
+                from None
+        except (OSError, ValueError, TypeError, AttributeError, KeyError, EOFError,
+                zipfile.BadZipFile) as exc:
+            # truncated or foreign file, an array missing, pickled objects (never loaded)
+            raise GrainReadError(path, "cannot be read as a grain of an LMGC90 export (an .npz "
+                                       f"of 'vertices' and 'faces'): {exc}") from None
+        if v.ndim != 2 or v.shape[1] != 3 or len(v) < 4:
+            raise GrainReadError(path, f"'vertices' must be 4 or more rows of x y z, got shape "
+                                       f"{v.shape}")
+        if not np.isfinite(v).all():
+            raise GrainReadError(path, f"'vertices' hold {int(np.isnan(v).sum())} NaN and "
+                                       f"{int(np.isinf(v).sum())} infinite values")
+        if f.ndim != 2 or f.shape[1] != 3 or len(f) < 4 or f.min() < 0 or f.max() >= len(v):
+            raise GrainReadError(path, f"'faces' must be 4 or more triangles of indices of its "
+                                       f"{len(v)} vertices")
+        grains.append((str(g["name"]), v, f))
     return index, grains
 
 
@@ -174,7 +210,8 @@ def _run(index_path: Path, *, density: float, dt: float | None, n_steps: int | N
         raise ImportError("compas-lmgc90 is not installed (pip install compas "
                           "'compas-lmgc90==0.1.9' --no-deps)")
     if version not in COMPAS_LMGC90_RELEASES:
-        raise RuntimeError(
+        raise DEMRunError(
+            index_path,
             f"compas-lmgc90 {version} is installed; only {', '.join(COMPAS_LMGC90_RELEASES)} "
             "detect contacts between moving polyhedra (0.1.10 and 0.1.11 use LMGC90's explicit "
             "STO face-to-face detection: contacts found once, at the first step, between nearly "
@@ -462,6 +499,20 @@ def settle_lmgc90(source, *, density: float, dt: float | None = None,
         ``grain_contacts``, ``vertices_final``, ``kinetic_energy_history`` /
         ``kinetic_energy_final``, ``wall_time_s``, ``error``...) plus the LMGC90 settings.
         :func:`grainshape.export.packing_measures` takes it.
+
+    Raises
+    ------
+    GrainReadError
+        ``source`` holds no LMGC90 export, or its index or a grain file is missing, corrupt or
+        holds NaN (checked before LMGC90 starts).
+    ParameterError
+        An impossible setting (``density`` <= 0, a negative ``dt``...).
+    DEMRunError
+        The run failed: a release of compas-lmgc90 that cannot run it, the child process
+        exited with an error, was killed or timed out, or left no result, or the end state
+        holds NaN (a diverged run). No result file is written then.
+    ImportError
+        compas-lmgc90 is not installed.
     """
     index_path = _index_path(source)
     params = {
@@ -478,6 +529,8 @@ def settle_lmgc90(source, *, density: float, dt: float | None = None,
         "seed": check_int(seed, "seed", low=0, none=True),
         "theta": check_float(theta, "theta", low=0.5, high=1.0),
     }
+    timeout = check_float(timeout, "timeout", low=0.0, low_open=True)
+    _read_export(index_path)      # a broken export is refused here, before LMGC90 starts
     out = None
     if result_file is not None:
         out = Path(result_file)
@@ -485,35 +538,104 @@ def settle_lmgc90(source, *, density: float, dt: float | None = None,
             out = index_path.parent.parent / out if index_path.parent.name == "lmgc90" \
                 else index_path.parent / out
     if in_subprocess:
-        import tempfile
-
-        with tempfile.TemporaryDirectory(prefix="grainshape-lmgc90-") as tmp:
-            reply = Path(tmp) / "result.json"
-            request = json.dumps({"index": str(index_path), "reply": str(reply), **params})
-            # LMGC90 prints every body at every step on the standard output: not kept
-            code = f"import sys; from {__name__} import _child; _child(sys.argv[1])"
-            run = subprocess.run([sys.executable, "-c", code, request],
-                                 stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-                                 timeout=timeout, stdin=subprocess.DEVNULL)
-            if run.returncode != 0 or not reply.is_file():
-                raise RuntimeError(f"the LMGC90 run failed (exit code {run.returncode}): "
-                                   f"{run.stderr[-2000:]}")
-            result = json.loads(reply.read_text(encoding="utf-8"))
+        result = _run_child(index_path, params, timeout)
     else:
         result = _run(index_path, **params)
+    _check_result(result, index_path)
     if out is not None:
-        with atomic_write(out, "w") as handle:
-            json.dump(result, handle)
+        write_json(out, result, indent=None)
     return result
 
 
+def _run_child(index_path: Path, params: dict, timeout: float) -> dict:
+    """``_run`` in a child Python; its refusals re-raised as they were, its failures (exit
+    code, signal, timeout, no or broken result) as :class:`DEMRunError`."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory(prefix="grainshape-lmgc90-") as tmp:
+        reply = Path(tmp) / "result.json"
+        request = json.dumps({"index": str(index_path), "reply": str(reply), **params})
+        # LMGC90 prints every body at every step on the standard output: not kept
+        code = f"import sys; from {__name__} import _child; _child(sys.argv[1])"
+        try:
+            run = subprocess.run([sys.executable, "-c", code, request],
+                                 stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                                 errors="replace", timeout=timeout, stdin=subprocess.DEVNULL)
+        except subprocess.TimeoutExpired:
+            raise DEMRunError(index_path, f"the LMGC90 run did not end within {timeout:g} s "
+                                          "(`timeout`); it was stopped") from None
+        except OSError as exc:
+            raise DEMRunError(index_path, "the LMGC90 child process could not start "
+                                          f"({exc.strerror or exc})") from None
+        try:
+            text = reply.read_text(encoding="utf-8") if reply.is_file() else None
+            data = None if text is None else json.loads(text)
+        except (OSError, UnicodeDecodeError, ValueError):
+            data = None
+        if run.returncode == 2 and isinstance(data, dict) and "refused" in data:
+            raise _refusal(data, index_path)
+        tail = run.stderr.strip()[-2000:]
+        if run.returncode != 0:
+            how = (f"was killed by signal {-run.returncode}" if run.returncode < 0
+                   else f"exited with code {run.returncode}")
+            raise DEMRunError(index_path, f"the LMGC90 run {how}" + (f": {tail}" if tail else ""))
+        if not isinstance(data, dict):
+            what = "no result" if text is None else "an incomplete or corrupt result"
+            raise DEMRunError(index_path, f"the LMGC90 run ended (exit code 0) with {what}"
+                                          + (f": {tail}" if tail else ""))
+        return data
+
+
+def _refusal(data: dict, index_path: Path) -> Exception:
+    """The error the child refused the run with, rebuilt in this process."""
+    kind, message = str(data.get("refused")), str(data.get("message", ""))
+    if kind == "ImportError":
+        return ImportError(message)
+    cls = getattr(errors, kind, None)
+    if isinstance(cls, type) and issubclass(cls, errors.GrainshapeError):
+        if data.get("problem") is not None:
+            try:
+                return cls(data.get("path"), data["problem"])
+            except TypeError:
+                pass
+        elif cls is ParameterError:
+            return cls(message)
+    return DEMRunError(index_path, f"the LMGC90 run refused the export: {message}")
+
+
+def _check_result(result: dict, index_path: Path) -> None:
+    """Refuse a result whose end state is not finite (a diverged run) or that lacks it."""
+    missing = [k for k in ("positions", "vertices_final", "box_lower", "box_upper")
+               if not isinstance(result.get(k), list)]
+    if missing:
+        raise DEMRunError(index_path, f"the LMGC90 result lacks {', '.join(missing)}")
+    try:
+        bad = [k for k in ("positions", "kinetic_energy_final")
+               if not np.isfinite(np.asarray(result.get(k), dtype=np.float64)).all()]
+        bad += ["vertices_final"] * any(not np.isfinite(np.asarray(v, dtype=np.float64)).all()
+                                        for v in result["vertices_final"])
+    except (TypeError, ValueError):
+        bad = ["positions or vertices_final (not numbers)"]
+    if bad:
+        raise DEMRunError(index_path, f"the LMGC90 run gave non-finite values (NaN or infinite) "
+                                      f"in {', '.join(bad)}: the run diverged"
+                                      + (f" ({result['error']})" if result.get("error") else "")
+                                      + "; no result written")
+
+
 def _child(request: str) -> None:
-    """The child process of ``settle_lmgc90(in_subprocess=True)``."""
+    """The child process of ``settle_lmgc90(in_subprocess=True)``: refusals (the package
+    missing, a release that cannot run the export, a broken export) are written to the reply
+    as ``{"refused": class, "message", "path", "problem"}`` with exit code 2."""
     req = json.loads(request)
     reply = Path(req.pop("reply"))
     try:
         res = _run(Path(req.pop("index")), **req)
-    except (ImportError, RuntimeError, ParameterError, GrainReadError) as exc:
+    except (ImportError, errors.GrainshapeError) as exc:
         print(exc, file=sys.stderr)
+        reply.write_text(json.dumps({"refused": type(exc).__name__, "message": str(exc),
+                                     "path": getattr(exc, "path", None),
+                                     "problem": getattr(exc, "problem", None)}),
+                         encoding="utf-8")
         raise SystemExit(2) from None
     reply.write_text(json.dumps(res), encoding="utf-8")
