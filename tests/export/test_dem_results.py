@@ -1,6 +1,7 @@
-"""Bad exports and bad engine output for `settle_lmgc90`: a project error naming the file and
-the problem, and no result file written. No DEM engine runs here: the LMGC90 child process is
-faked (the real run is tests/specimen/test_lmgc90_settling.py)."""
+"""Bad exports and bad engine output for `settle_lmgc90` and `read_liggghts_deposit`: a project
+error naming the file and the problem, and no result file written. No DEM engine runs here: the
+LMGC90 child process and the LIGGGHTS output files are faked in tmp_path (the real runs are
+tests/specimen/test_lmgc90_settling.py and test_liggghts_settling.py)."""
 
 from __future__ import annotations
 
@@ -12,7 +13,14 @@ import pytest
 
 import grainshape.export._lmgc90_settle as settle
 from grainshape.errors import DEMRunError, GrainReadError, ParameterError
-from grainshape.export import settle_lmgc90, write_lmgc90
+from grainshape.export import (
+    Clump,
+    ClumpSet,
+    read_liggghts_deposit,
+    settle_lmgc90,
+    write_clumps,
+    write_lmgc90,
+)
 
 # --------------------------------------------------------------------------------------------
 # LMGC90
@@ -237,3 +245,148 @@ def test_the_result_file_is_strict_json(lmgc90_export, monkeypatch):
 
     data = json.loads(text, parse_constant=refuse)
     assert data["min_gap"] is None and data["positions"] == result["positions"]
+
+
+# --------------------------------------------------------------------------------------------
+# LIGGGHTS
+
+# three templates of three spheres each, told apart by their radii (m)
+_RADII = ([0.010, 0.008, 0.006], [0.012, 0.009, 0.005], [0.011, 0.007, 0.004])
+_LOCAL = np.array([[0.0, 0.0, 0.0], [0.012, 0.0, 0.0], [0.0, 0.011, 0.003]])
+_SHIFT = {"initial": np.array([[0.05, 0.05, 0.20], [0.10, 0.05, 0.30], [0.05, 0.10, 0.40]]),
+          "final": np.array([[0.05, 0.05, 0.02], [0.10, 0.05, 0.03], [0.05, 0.10, 0.04]])}
+_BOX = ("ITEM: BOX BOUNDS ff ff ff\n-0.002 0.2\n-0.002 0.2\n-0.002 0.5\n")
+
+
+def _dump(state: str) -> str:
+    rows = []
+    for b, (radii, shift) in enumerate(zip(_RADII, _SHIFT[state], strict=True)):
+        for k, r in enumerate(radii):
+            x, y, z = _LOCAL[k] - _LOCAL.mean(axis=0) + shift
+            rows.append(f"{3 * b + k + 1} {b + 1} {x:.12e} {y:.12e} {z:.12e} {r:.12e} 0.05")
+    return (f"ITEM: TIMESTEP\n1000\nITEM: NUMBER OF ATOMS\n{len(rows)}\n{_BOX}"
+            "ITEM: ATOMS id id_multisphere x y z radius mass\n" + "\n".join(rows) + "\n")
+
+
+@pytest.fixture
+def deposit(tmp_path):
+    """A liggghts/ folder as `write_clumps` writes it, with the output files of a LIGGGHTS run
+    written by hand: three bodies, bodies 1-2 and 2-3 in contact at the end."""
+    clumps = [Clump(name=f"g{i}", centres=_LOCAL - _LOCAL.mean(axis=0), radii=np.array(r),
+                    volume_error=0.0, inertia_error=0.0, curve_volume=np.zeros(3),
+                    curve_inertia=np.zeros(3)) for i, r in enumerate(_RADII)]
+    cs = ClumpSet(clumps=clumps, unit="m", density=2650.0, masses=np.full(3, 0.05),
+                  inertia=np.repeat(np.eye(3)[None] * 1e-6, 3, axis=0), centroids=np.zeros((3, 3)))
+    write_clumps(cs, tmp_path / "clumps")
+    lig = tmp_path / "clumps" / "liggghts"
+    (lig / "log.liggghts").write_text("LIGGGHTS (Version LIGGGHTS-PUBLIC 3.8.0)\n"
+                                      + "Principal moments of inertia_: 1e-06, 1e-06, 1e-06\n" * 3)
+    (lig / "initial.dump").write_text(_dump("initial"))
+    (lig / "final.dump").write_text(_dump("final"))
+    (lig / "contacts.dump").write_text(f"ITEM: TIMESTEP\n1000\nITEM: NUMBER OF ENTRIES\n3\n{_BOX}"
+                                       "ITEM: ENTRIES c_cc[1] c_cc[2]\n1 4\n5 9\n1 2\n")
+    (lig / "kinetic_energy.txt").write_text("# step ke_J\n500 0.01\n1000 1e-9\n")
+    return lig
+
+
+def test_the_fake_deposit_reads(deposit):
+    """The folder the damage below starts from is read whole (so each refusal is the damage's)."""
+    r = read_liggghts_deposit(deposit)
+    assert r["n_clumps"] == 3 and r["template"] == [0, 1, 2] and r["n_spheres"] == 9
+    assert np.allclose(r["positions"], _SHIFT["final"]) and r["rigid_residual"] < 1e-12
+    assert r["grain_contacts"] == [[0, 1], [1, 2]] and r["kinetic_energy_final"] == 1e-9
+    assert r["error"] is None and len(r["template_moments"]) == 3
+
+
+def _edit(name, old, new, count=1):
+    def damage(folder):
+        path = folder / name
+        text = path.read_text()
+        assert old in text
+        path.write_text(text.replace(old, new, count))
+    return damage
+
+
+def _cut(name, n_bytes):
+    def damage(folder):
+        path = folder / name
+        path.write_bytes(path.read_bytes()[:-n_bytes])
+    return damage
+
+
+def _remove(name):
+    return lambda folder: (folder / name).unlink()
+
+
+def _drop_last_line(name):
+    def damage(folder):
+        path = folder / name
+        path.write_text("\n".join(path.read_text().splitlines()[:-1]) + "\n")
+    return damage
+
+
+@pytest.mark.parametrize(("damage", "file", "message"), [
+    (_remove("in.deposit"), "in.deposit", "missing: not the liggghts/ folder of a grainshape "
+                                          "clump export"),
+    (lambda f: (f / "in.deposit").write_text("units si\n"), "in.deposit",
+     "is not a deposition script of grainshape"),
+    (_remove("templates.in"), "templates.in", "missing: not the liggghts/ folder"),
+    (_edit("templates.in", "spheres file", "spheres files", 3), "templates.in",
+     "names no sphere file"),
+    (_edit("g1.txt", "\n", " 0.5\n"), "g1.txt", "line 1: 5 values, expected 4"),
+    (_edit("g1.txt", "\n", "\n1 2 nan 0.004\n"), "g1.txt", "line 2: NaN or infinite value"),
+    (_remove("g2.txt"), "g2.txt", "missing: the sphere file of a template"),
+    (_remove("log.liggghts"), "log.liggghts", "missing: LIGGGHTS has not run in this folder"),
+    (_remove("final.dump"), "final.dump", "missing: LIGGGHTS has not run in this folder"),
+    (_drop_last_line("final.dump"), "final.dump", "holds 8 atom lines but declares 9: the file "
+                                                  "is cut short"),
+    (_cut("final.dump", 30), "final.dump", "line 18: [3-6] values, expected 7"),
+    (_edit("final.dump", "0.05\n5 ", "nan\n5 "), "final.dump", "line 13: NaN or infinite"),
+    (_edit("final.dump", " radius mass", " radius"), "final.dump",
+     "columns 'id id_multisphere x y z radius', expected"),
+    (_edit("final.dump", "ITEM: ATOMS", "ITEM: ATOMZ"), "final.dump", "no 'ITEM: ATOMS'"),
+    (_edit("final.dump", "1.000000000000e-02", "1.500000000000e-02"), "final.dump",
+     "body 1: its 3 spheres match 0 templates"),
+    (_edit("initial.dump", "\n9 3 ", "\n10 3 "), "initial.dump",
+     "does not hold the spheres of final.dump"),
+    (_remove("initial.dump"), "initial.dump", "missing: LIGGGHTS has not run"),
+    (_edit("contacts.dump", "ITEM: ENTRIES", "ITEM: ENTRY"), "contacts.dump",
+     "no 'ITEM: ENTRIES'"),
+    (_edit("contacts.dump", "5 9", "5 99"), "contacts.dump", "99 is no atom of final.dump"),
+    (_edit("contacts.dump", "1 2\n", "1 x\n"), "contacts.dump", "line 12: '1 x' is not 2 numbers"),
+    (_remove("contacts.dump"), "contacts.dump", "missing"),
+    (lambda f: (f / "kinetic_energy.txt").write_text("# step ke_J\n"), "kinetic_energy.txt",
+     "holds no record"),
+    (_edit("kinetic_energy.txt", "1e-9", "nan"), "kinetic_energy.txt",
+     "line 3: NaN or infinite value"),
+    (_edit("kinetic_energy.txt", "1000 1e-9", "1000"), "kinetic_energy.txt",
+     "line 3: 1 values, expected 2"),
+    (_remove("kinetic_energy.txt"), "kinetic_energy.txt", "missing: LIGGGHTS has not run"),
+    (_edit("log.liggghts", "1e-06, 1e-06, 1e-06", "1e-06, -nan(ind)x"), "log.liggghts",
+     "is not three numbers"),
+])
+def test_a_damaged_deposit_names_the_file_and_the_problem(deposit, damage, file, message):
+    damage(deposit)
+    with pytest.raises(GrainReadError, match=message) as err:
+        read_liggghts_deposit(deposit)
+    assert err.value.path == str(deposit / file)
+    assert str(err.value).startswith(f"{deposit / file}: ")
+
+
+def test_a_stopped_run_says_why(deposit):
+    (deposit / "final.dump").unlink()
+    (deposit / "contacts.dump").unlink()
+    with (deposit / "log.liggghts").open("a") as handle:
+        handle.write("ERROR: Lost atoms: original 9 current 3 (../thermo.cpp:441)\n")
+    with pytest.raises(DEMRunError, match=r"LIGGGHTS stopped \(ERROR: Lost atoms: original 9 "
+                                          r"current 3 .*\) before it wrote final.dump") as err:
+        read_liggghts_deposit(deposit)
+    assert err.value.path == str(deposit / "log.liggghts")
+
+
+def test_not_a_deposit_folder(deposit):
+    with pytest.raises(GrainReadError, match="missing: not the liggghts/ folder") as err:
+        read_liggghts_deposit(deposit.parent)                    # the export, not its liggghts/
+    assert err.value.path == str(deposit.parent / "in.deposit")
+    with pytest.raises(GrainReadError, match="no such folder"):
+        read_liggghts_deposit(deposit / "nowhere")

@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from .._files import atomic_write
-from ..errors import ParameterError
+from ..errors import DEMRunError, GrainReadError, ParameterError
 
 __all__ = ["liggghts_primes", "write_liggghts_script", "read_liggghts_deposit"]
 
@@ -186,10 +186,63 @@ def write_liggghts_script(path: str | os.PathLike, cs, *, young: float = 5e7,
     return path
 
 
+#: The columns of initial.dump and final.dump, as the script writes them.
+_DUMP_COLUMNS = ("id", "id_multisphere", "x", "y", "z", "radius", "mass")
+_NOT_RUN = "LIGGGHTS has not run in this folder, or stopped early (liggghts -in in.deposit)"
+
+
+def _text(path: Path, missing: str) -> str:
+    try:
+        return path.read_text(encoding="utf-8", errors="replace")
+    except FileNotFoundError:
+        raise GrainReadError(path, f"missing: {missing}") from None
+    except OSError as exc:
+        raise GrainReadError(path, f"cannot be read ({exc.strerror or exc})") from None
+
+
+def _rows(path: Path, lines: list[str], first: int, n_columns: int, what: str) -> np.ndarray:
+    """The numbers of ``lines`` (1-based file line ``first`` on; blank lines skipped), each
+    line ``n_columns`` finite values."""
+    rows = []
+    for k, line in enumerate(lines, start=first):
+        words = line.split()
+        if not words:
+            continue
+        if len(words) != n_columns:
+            raise GrainReadError(path, f"line {k}: {len(words)} values, expected {n_columns} "
+                                       f"({what}): the file is cut short or not LIGGGHTS' own")
+        try:
+            row = [float(w) for w in words]
+        except ValueError:
+            raise GrainReadError(path, f"line {k}: {line.strip()!r} is not {n_columns} "
+                                       "numbers") from None
+        if not all(math.isfinite(x) for x in row):
+            raise GrainReadError(path, f"line {k}: NaN or infinite value in {line.strip()!r}")
+        rows.append(row)
+    return np.array(rows, dtype=np.float64).reshape(-1, n_columns)
+
+
 def _read_dump(path: Path) -> np.ndarray:
-    lines = path.read_text().splitlines()
-    at = next(i for i, s in enumerate(lines) if s.startswith("ITEM: ATOMS"))
-    rows = np.array([[float(x) for x in s.split()] for s in lines[at + 1:] if s.strip()])
+    lines = _text(path, _NOT_RUN).splitlines()
+    at = next((i for i, s in enumerate(lines) if s.startswith("ITEM: ATOMS")), None)
+    if at is None:
+        raise GrainReadError(path, "has no 'ITEM: ATOMS' section: not a LIGGGHTS dump, or cut "
+                                   "short")
+    columns = tuple(lines[at].split()[2:])
+    if columns != _DUMP_COLUMNS:
+        raise GrainReadError(path, f"columns {' '.join(columns)!r}, expected "
+                                   f"{' '.join(_DUMP_COLUMNS)!r} (as in.deposit writes them)")
+    rows = _rows(path, lines[at + 1:], at + 2, len(_DUMP_COLUMNS), " ".join(_DUMP_COLUMNS))
+    count = next((i for i, s in enumerate(lines) if s.startswith("ITEM: NUMBER OF ATOMS")), None)
+    try:
+        declared = int(lines[count + 1]) if count is not None else None
+    except (IndexError, ValueError):
+        declared = None
+    if declared is not None and declared != len(rows):
+        raise GrainReadError(path, f"holds {len(rows)} atom lines but declares {declared}: the "
+                                   "file is cut short")
+    if not len(rows):
+        raise GrainReadError(path, "holds no atoms")
     return rows[np.argsort(rows[:, 0])]          # by atom id
 
 
@@ -214,6 +267,19 @@ def _box(script: str) -> tuple[list[float], list[float]]:
     return lo, hi
 
 
+def _script_settings(path: Path, script: str):
+    """Box, steps and time step of the deposition script grainshape wrote."""
+    try:
+        lo, hi = _box(script)
+        steps = int(re.search(r"^run (\d+)$", script.split("write_dump")[1], re.M).group(1))
+        dt = float(re.search(r"^timestep (\S+)", script, re.M).group(1))
+    except (KeyError, AttributeError, IndexError, ValueError):
+        raise GrainReadError(path, "is not a deposition script of grainshape (its walls, "
+                                   "insertion region, timestep or runs are not found; "
+                                   "write_liggghts_script writes it)") from None
+    return lo, hi, steps, dt
+
+
 def read_liggghts_deposit(folder: str | os.PathLike) -> dict:
     """The end state of ``liggghts -in in.deposit`` in ``folder`` (the ``liggghts/`` folder of
     :func:`grainshape.export.write_clumps`), in the layout of the YADE results:
@@ -226,17 +292,53 @@ def read_liggghts_deposit(folder: str | os.PathLike) -> dict:
     insertion region), ``kinetic_energy_history`` ((step, J) pairs), ``kinetic_energy_final``,
     ``grain_contacts`` (body pairs with a sphere-sphere contact at the end),
     ``template_moments`` (principal moments LIGGGHTS printed per template, kg m^2), ``steps``,
-    ``dt`` and ``error`` (the first ERROR line of the log, or None)."""
+    ``dt`` and ``error`` (the first ERROR line of the log, or None).
+
+    Raises
+    ------
+    GrainReadError
+        ``folder`` is not a deposition folder of grainshape, or a file LIGGGHTS writes is
+        missing, cut short, of other columns, or holds a value that is not a finite number (the
+        message names the file and the line).
+    DEMRunError
+        The log says LIGGGHTS stopped (an ERROR line) and an output file is missing.
+    """
     folder = Path(folder)
-    script = (folder / "in.deposit").read_text()
-    templates = (folder / "templates.in").read_text()
+    if not folder.is_dir():
+        raise GrainReadError(folder, "no such folder (the liggghts/ folder of a clump export)")
+    foreign = ("missing: not the liggghts/ folder of a grainshape clump export "
+               "(grainshape specimen --format clumps)")
+    script = _text(folder / "in.deposit", foreign)
+    lo, hi, steps, dt = _script_settings(folder / "in.deposit", script)
+    templates = _text(folder / "templates.in", foreign)
     files = re.findall(r"spheres file (\S+) scale", templates)
-    local = [np.loadtxt(folder / f, ndmin=2) for f in files]
-    log = (folder / "log.liggghts").read_text(errors="replace")
+    if not files:
+        raise GrainReadError(folder / "templates.in", "names no sphere file (no 'spheres file "
+                                                      "... scale' template)")
+    local = []
+    for f in files:
+        text = _text(folder / f, f"the sphere file of a template of {folder / 'templates.in'}")
+        spheres = _rows(folder / f, text.splitlines(), 1, 4, "x y z r")
+        if not len(spheres) or np.any(spheres[:, 3] <= 0):
+            raise GrainReadError(folder / f, "needs one or more spheres, each of radius > 0")
+        local.append(spheres)
+    log = _text(folder / "log.liggghts", _NOT_RUN)
     error = next((s for s in log.splitlines() if s.startswith("ERROR")), None)
-    moments = [[float(x) for x in m.split(",")]
-               for m in re.findall(r"Principal moments of inertia_:\s*(.+)", log)]
+    if error is not None:        # LIGGGHTS stopped: say why when its outputs are missing
+        for name in ("initial.dump", "final.dump", "contacts.dump", "kinetic_energy.txt"):
+            if not (folder / name).is_file():
+                raise DEMRunError(folder / "log.liggghts", f"LIGGGHTS stopped ({error.strip()}) "
+                                                           f"before it wrote {name}")
+    try:
+        moments = [[float(x) for x in m.split(",")]
+                   for m in re.findall(r"Principal moments of inertia_:\s*(.+)", log)]
+    except ValueError:
+        raise GrainReadError(folder / "log.liggghts", "a 'Principal moments of inertia_' line "
+                                                      "is not three numbers") from None
     final, initial = _read_dump(folder / "final.dump"), _read_dump(folder / "initial.dump")
+    if not np.array_equal(initial[:, :2], final[:, :2]):
+        raise GrainReadError(folder / "initial.dump", "does not hold the spheres of final.dump "
+                                                      "(atom ids and bodies differ)")
     bodies = np.unique(final[:, 1]).astype(int)
 
     def centres(rows):
@@ -255,7 +357,9 @@ def read_liggghts_deposit(folder: str | os.PathLike) -> dict:
         match = [t for t, p in enumerate(local)
                  if len(p) == len(s) and np.allclose(p[:, 3], s[:, 5], rtol=1e-9, atol=0)]
         if len(match) != 1:
-            raise ParameterError(f"LIGGGHTS body {b}: its spheres match {len(match)} templates")
+            raise GrainReadError(folder / "final.dump", f"body {b}: its {len(s)} spheres match "
+                                                        f"{len(match)} templates of templates.in "
+                                                        "(expected one)")
         template.append(match[0])
         mass.append(float(s[0, 6]))
     positions, res_final = centres(final)
@@ -263,17 +367,31 @@ def read_liggghts_deposit(folder: str | os.PathLike) -> dict:
     body_of = dict(zip(final[:, 0].astype(int).tolist(), final[:, 1].astype(int).tolist(),
                        strict=True))
     pairs = set()
-    lines = (folder / "contacts.dump").read_text().splitlines()
-    at = max(i for i, s in enumerate(lines) if s.startswith("ITEM: ENTRIES"))
-    for s in lines[at + 1:]:
-        if s.strip():
-            i, j = (int(float(x)) for x in s.split()[:2])
-            a, b = body_of[i], body_of[j]
-            if a != b:
-                pairs.add((min(a, b), max(a, b)))
+    path = folder / "contacts.dump"
+    lines = _text(path, _NOT_RUN).splitlines()
+    heads = [i for i, s in enumerate(lines) if s.startswith("ITEM: ENTRIES")]
+    if not heads:
+        raise GrainReadError(path, "has no 'ITEM: ENTRIES' section: not a LIGGGHTS local dump, "
+                                   "or cut short")
+    at = heads[-1]
+    n_columns = len(lines[at].split()) - 2
+    if n_columns < 2:
+        raise GrainReadError(path, "its entries need two atom ids (c_cc[1] c_cc[2])")
+    for row in _rows(path, lines[at + 1:], at + 2, n_columns, lines[at][len("ITEM: ENTRIES "):]):
+        i, j = int(row[0]), int(row[1])
+        if i not in body_of or j not in body_of:
+            raise GrainReadError(path, f"a contact of atoms {i} and {j}: "
+                                       f"{i if i not in body_of else j} is no atom of final.dump")
+        a, b = body_of[i], body_of[j]
+        if a != b:
+            pairs.add((min(a, b), max(a, b)))
     index = {b: n for n, b in enumerate(bodies.tolist())}
-    ke = np.loadtxt(folder / "kinetic_energy.txt", comments="#", ndmin=2)
-    lo, hi = _box(script)
+    path = folder / "kinetic_energy.txt"
+    lines = _text(path, _NOT_RUN).splitlines()
+    ke = _rows(path, ["" if s.lstrip().startswith("#") else s for s in lines], 1, 2,
+               "step ke_J")
+    if not len(ke):
+        raise GrainReadError(path, "holds no record: LIGGGHTS stopped before the first one")
     return {
         "n_clumps": int(len(bodies)),
         "n_spheres": int(len(final)),
@@ -289,7 +407,7 @@ def read_liggghts_deposit(folder: str | os.PathLike) -> dict:
         "kinetic_energy_final": float(ke[-1, 1]),
         "grain_contacts": sorted([index[a], index[b]] for a, b in pairs),
         "template_moments": moments,
-        "steps": int(re.search(r"^run (\d+)$", script.split("write_dump")[1], re.M).group(1)),
-        "dt": float(re.search(r"^timestep (\S+)", script, re.M).group(1)),
+        "steps": steps,
+        "dt": dt,
         "error": error,
     }
