@@ -53,7 +53,8 @@ def _writes(kind: str, *, default: str | None = None):
             from ._files import output_folder
 
             destination = args.output or default
-            inputs = [v for name in ("inputs", "model", "real", "generated", "folder", "config")
+            inputs = [v for name in ("inputs", "model", "real", "generated", "folder", "grading",
+                                     "config")
                       for v in _as_list(getattr(args, name, None))]
             with output_folder(destination, kind, overwrite=args.overwrite,
                                inputs=inputs) as out:

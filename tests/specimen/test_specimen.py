@@ -2,6 +2,7 @@
 
 import csv
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -161,3 +162,55 @@ def test_sieve_of_the_specimen_folder_gives_its_grading(by_mass, tmp_path):
     got = np.array([float(r["passing_percent"]) for r in rows])
     assert np.max(np.abs(got - [0, 12, 45, 88, 100])) <= 1.0
     assert len(_rows(out / "sieve_sizes.csv")) == len(_rows(by_mass / "properties.csv"))
+
+
+def _files_of(folder):
+    return {p.relative_to(folder): p.read_bytes() for p in sorted(folder.rglob("*"))
+            if p.is_file()}
+
+
+def test_a_failure_midway_leaves_the_previous_specimen(small_study, grading_file, tmp_path,
+                                                       monkeypatch, capsys):
+    """`specimen --shapes conditional` writes every file into the staging folder: a failure
+    after the tables, the figure and the grain files are written (here the rigid-body data,
+    on a full disk) leaves the previous result exactly as it was, and nothing beside it."""
+    from grainshape import export
+    from grainshape.errors import OutputError
+
+    out = tmp_path / "spec"
+    args = ["specimen", str(small_study), "--grading", str(grading_file), "--count", "25",
+            "--density", "2650", "--format", "obj", "--shapes", "conditional",
+            "--output", str(out), "-q"]
+    assert main([*args, "--seed", "2"]) == 0
+    before = _files_of(out)
+    written = []
+
+    def disk_full(folder, *a, **k):
+        written.extend(sorted(p.name for p in Path(folder).iterdir()))
+        raise OutputError(Path(folder) / "rigid_bodies.csv", "cannot write (No space left on "
+                                                             "device)")
+
+    monkeypatch.setattr(export, "export_rigid_bodies", disk_full)
+    assert main([*args, "--seed", "3"]) == 1
+    err = capsys.readouterr().err
+    assert f"{out / 'rigid_bodies.csv'}: cannot write (No space left on device)" in err
+    assert {"properties.csv", "grading.csv", "grading.png"} <= set(written)  # failed midway
+    assert sum(name.endswith(".obj") for name in written) == 25
+    assert _files_of(out) == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["spec"]
+
+
+def test_a_grading_file_inside_the_output_folder_is_protected(small_study, grading_file,
+                                                              tmp_path, capsys):
+    """The grading curve is an input: a run into the folder that holds it is refused (the
+    new result would delete it), and the folder is left as it was."""
+    out = tmp_path / "spec"
+    out.mkdir()
+    (out / "manifest.json").write_text('{"grainshape_manifest": 1, "kind": "specimen"}\n')
+    mine = out / "my_grading.csv"
+    mine.write_text(GRADING)
+    before = _files_of(out)
+    assert main(["specimen", str(small_study), "--grading", str(mine), "--count", "25",
+                 "--density", "2650", "--format", "none", "--output", str(out)]) == 1
+    assert f"{out}: the output folder holds the input {mine}" in capsys.readouterr().err
+    assert _files_of(out) == before
