@@ -28,7 +28,8 @@ GENERATE = {"count": 1000, "seed": 0, "fmt": "stl", "properties": "all", "jobs":
 #: linear radii); None = not set (all modes, no energy threshold, no size/shape separation,
 #: the default radius floor)
 GENERATOR = {"copula": "gaussian", "marginal": "exact", "n_modes": None, "energy": None,
-             "normalize": None, "transform": "linear", "radius_floor": None}
+             "normalize": None, "transform": "linear", "radius_floor": None,
+             "calibrate": None}
 #: The generator preset for DEM use (``--preset recommended``): size/shape separation, log radii
 #: and an energy threshold match sphericity and convexity of the real grains' radial meshes
 #: (not of the original scans: docs/generator.md, goal table).

@@ -174,8 +174,8 @@ def test_load_errors(tmp_path, synthetic_model, synthetic_radii, directions, mak
     model_path = synthetic_model.save(tmp_path / "model.npz")
     with pytest.raises(ModelFileError, match="is a grainshape 'shape-model' file, expected 'grain-generator'"):
         GrainGenerator.load(model_path)
-    save_archive(tmp_path / "newer.npz", kind="grain-generator", format_version=3, arrays={})
-    with pytest.raises(ModelFileError, match="newer.npz: has format version 3, newer"):
+    save_archive(tmp_path / "newer.npz", kind="grain-generator", format_version=4, arrays={})
+    with pytest.raises(ModelFileError, match="newer.npz: has format version 4, newer"):
         GrainGenerator.load(tmp_path / "newer.npz")
     save_archive(tmp_path / "empty.npz", kind="grain-generator", format_version=1, arrays={})
     with pytest.raises(ModelFileError, match="empty.npz: grain generator file lacks"):

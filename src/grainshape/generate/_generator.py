@@ -17,7 +17,12 @@ incoherent small-scale relief (see docs/generator.md for the measurements). Opti
 * ``transform="log"`` -- the POD of ``log r`` (``log(r / R_m)`` with ``normalize``): radii are
   positive by construction, detail is relative to the local radius;
 * ``energy=e`` -- generate only the modes holding a share ``e`` of the POD energy (``n_modes``
-  chosen by the error definition of docs/architecture.md).
+  chosen by the error definition of docs/architecture.md);
+* ``calibrate=("convexity", "sphericity")`` -- descriptor calibration: candidates are kept with a
+  probability that brings the named descriptors to the training grains' distribution (best the
+  exact descriptors of the scans, ``fit(model, reference=dataset.properties)``), a density-ratio
+  rejection (:mod:`grainshape.generate._calibration`) that corrects the roughness bias of the
+  copula's incoherent relief where it shows.
 
 The recommended setting for DEM use, ``RECOMMENDED_OPTIONS`` of :mod:`grainshape.generate`
 (size/shape separation, log radii, an energy threshold), matches all seven descriptors of the
@@ -68,6 +73,7 @@ from .._files import load_archive, save_archive
 from .._params import check_float, check_int
 from .._version import __version__
 from ..errors import GrainshapeError, ModelFileError, ParameterError
+from ._calibration import PILOT, PILOT_SEED, DescriptorCalibration
 from ._copulas import COPULAS
 from ._marginals import MARGINAL_KINDS, EmpiricalMarginal
 
@@ -82,7 +88,8 @@ BATCH = 1024
 #: changes which random numbers a grain gets).
 STREAM_BLOCK = 1000
 _KIND = "grain-generator"
-_FORMAT_VERSION = 2  # 2: normalize / transform / energy and the working model (reads 1)
+_FORMAT_VERSION = 3  # 2: normalize / transform / energy and the working model; 3: calibrate
+#: (reads 1 and 2)
 NORMALIZE_OPTIONS = (None, "mean_radius")
 TRANSFORMS = ("linear", "log")
 _MODEL_ATTRS = ("mean_", "modes_", "coefficients_", "eigenvalues_", "reconstruct")
@@ -220,6 +227,15 @@ class GrainGenerator:
     energy : float in (0, 1], optional
         Choose ``n_modes`` as the smallest ``k`` whose POD energy (of the working model) reaches
         ``energy``; exclusive with ``n_modes``.
+    calibrate : sequence of str, optional
+        Radial descriptor names (``descriptor_names("radial")``, e.g. ``("convexity",
+        "sphericity")``). Candidates are then also kept with probability ``min(1, p(x) / q(x) /
+        c)``, ``x`` their values of these descriptors, ``p`` the density of the reference grains
+        given to :meth:`fit` (default: the training grains' radial meshes), ``q`` that of the
+        generator's own candidates (a pilot draw at fit time), ``c`` a cap
+        (:mod:`grainshape.generate._calibration`). Costs the descriptors of every candidate
+        (convexity: a convex hull each) and about ``1 / calibration_.acceptance`` times as many
+        candidates. Default: None (the paper's method has no calibration).
 
     With ``normalize`` or ``transform``, :meth:`fit` fits its own POD, the **working model**
     ``work_model_`` (a :class:`~grainshape.pod.ShapeModel` with the weights of the model), on the
@@ -242,6 +258,8 @@ class GrainGenerator:
     dependence_ : copula or MultivariateNormalModel
     work_model_ : ShapeModel
         The model whose coefficients are generated (``model_`` itself for the paper's method).
+    calibration_ : DescriptorCalibration or None
+        With ``calibrate``: the reference and pilot values, the cap and the expected acceptance.
     """
 
     def __init__(self, *, copula: str = _d.GENERATOR["copula"],
@@ -250,7 +268,8 @@ class GrainGenerator:
                  radius_floor: float | None = _d.GENERATOR["radius_floor"],
                  normalize: str | None = _d.GENERATOR["normalize"],
                  transform: str = _d.GENERATOR["transform"],
-                 energy: float | None = _d.GENERATOR["energy"]):
+                 energy: float | None = _d.GENERATOR["energy"],
+                 calibrate=_d.GENERATOR["calibrate"]):
         if copula not in COPULAS:
             raise ParameterError(f"`copula` must be one of {tuple(COPULAS)}, got {copula!r}")
         if marginal not in MARGINAL_KINDS:
@@ -268,6 +287,7 @@ class GrainGenerator:
                 raise ParameterError(f"`energy` must be a number in (0, 1], got {energy!r}")
             energy = float(energy)
         n_modes = check_int(n_modes, "n_modes", low=1, none=True)
+        calibrate = _check_calibrate(calibrate)
         radius_floor = check_float(radius_floor, "radius_floor", low=0.0, none=True)
         self.copula = copula
         self.marginal = marginal
@@ -276,8 +296,10 @@ class GrainGenerator:
         self.normalize = normalize
         self.transform = transform
         self.energy = energy
+        self.calibrate = calibrate
         self.marginals_ = None
         self.dependence_ = None
+        self.calibration_ = None
 
     def _learn_model(self, model, work_model=None) -> None:
         """Everything :meth:`fit` learns from ``model`` before the dependence model:
@@ -351,8 +373,10 @@ class GrainGenerator:
         fitted = self.dependence_ is not None
         extra = "".join(f", {k}={v!r}" for k, v in (("normalize", self.normalize),
                                                     ("transform", self.transform),
-                                                    ("energy", self.energy))
-                        if v != {"normalize": None, "transform": "linear", "energy": None}[k])
+                                                    ("energy", self.energy),
+                                                    ("calibrate", self.calibrate))
+                        if v != {"normalize": None, "transform": "linear", "energy": None,
+                                 "calibrate": None}[k])
         if not fitted:
             return (f"GrainGenerator(copula={self.copula!r}, marginal={self.marginal!r}, "
                     f"n_modes={self.n_modes}{extra}, not fitted)")
@@ -364,7 +388,8 @@ class GrainGenerator:
     def settings(self) -> dict:
         return {"copula": self.copula, "marginal": self.marginal, "n_modes": self.n_modes_,
                 "radius_floor": self.radius_floor_, "normalize": self.normalize,
-                "transform": self.transform, "energy": self.energy}
+                "transform": self.transform, "energy": self.energy,
+                "calibrate": None if self.calibrate is None else list(self.calibrate)}
 
     @property
     def is_paper_method(self) -> bool:
@@ -378,23 +403,78 @@ class GrainGenerator:
             c = np.column_stack([self._log_size, c])
         return c
 
-    def fit(self, model) -> GrainGenerator:
+    def fit(self, model, reference=None) -> GrainGenerator:
         """Fit the generator on a fitted shape model: the working model (with ``normalize`` /
-        ``transform``), then the marginals and the dependence model of its coefficients; returns
-        self.
+        ``transform``), then the marginals and the dependence model of its coefficients, then
+        the calibration (with ``calibrate``); returns self.
 
         Parameters
         ----------
         model : ShapeModel
             A fitted shape model (``mean_ (M,)``, ``modes_ (K, M)``, ``coefficients_ (G, K)``
             with ``G >= 3``, ``reconstruct``).
+        reference : mapping of str to (G,) arrays, optional
+            With ``calibrate``: the training grains' values of the calibrated descriptors, in the
+            model's grain order -- e.g. ``dataset.properties`` of a
+            :class:`~grainshape.radial.RadialDataset`, the exact descriptors of the scanned
+            meshes. Default: measured on the training grains' radial meshes.
         """
         self._learn_model(model)
         c = self._training()
         self.dependence_ = COPULAS[self.copula]().fit(c)
         self.marginals_ = (None if self.copula == "normal"
                            else EmpiricalMarginal(kind=self.marginal).fit(c))
+        self.calibration_ = None
+        if self.calibrate is not None:
+            self.calibration_ = DescriptorCalibration(
+                self.calibrate, self._reference_values(reference), self._pilot_values())
+        elif reference is not None:
+            raise ParameterError("`reference` is for a generator with `calibrate`; this one has "
+                                 "none")
         return self
+
+    def _measure(self, radii: np.ndarray) -> np.ndarray:
+        """(n, d) values of the calibrated descriptors of radial grains ``radii (n, M)``."""
+        from ..geometry import radial_properties
+
+        ds = getattr(self.model_, "directions_", None)
+        if ds is None:
+            raise ParameterError("`calibrate` needs a model with a direction set (this one was "
+                                 "fitted on a bare radii array): the descriptors are measured "
+                                 "on radial meshes")
+        table = radial_properties(radii, ds, descriptors=self.calibrate).table()
+        return np.column_stack([np.asarray(table[k], dtype=np.float64) for k in self.calibrate])
+
+    def _reference_values(self, reference) -> np.ndarray:
+        g = int(np.asarray(self.model_.coefficients_).shape[0])
+        if reference is None:
+            train = np.asarray(self.model_.reconstruct(self.model_.coefficients_), dtype=np.float64)
+            return self._measure(train)
+        cols = []
+        for k in self.calibrate:
+            try:
+                v = np.asarray(reference[k], dtype=np.float64).ravel()
+            except (KeyError, IndexError, TypeError, ValueError):
+                raise ParameterError(f"`reference` has no numeric column {k!r} of the "
+                                     "calibrated descriptors") from None
+            if len(v) != g:
+                raise ParameterError(f"`reference` column {k!r} has {len(v)} values for the "
+                                     f"model's {g} training grains")
+            cols.append(v)
+        return np.column_stack(cols)
+
+    def _pilot_values(self) -> np.ndarray:
+        """Descriptors of the pilot draw: ``PILOT`` valid candidates from a fixed seed (the same
+        calibration for the same generator), before calibration."""
+        rng = np.random.default_rng(PILOT_SEED)
+        parts, got, rounds = [], 0, 0
+        while got < PILOT and rounds < 4 * PILOT // BATCH:
+            _, radii = self._candidates(rng)
+            ok = self._valid(radii)
+            parts.append(self._measure(radii[ok]))
+            got += int(ok.sum())
+            rounds += 1
+        return np.concatenate(parts)[:PILOT]
 
     def _check_fitted(self) -> None:
         if self.dependence_ is None:
@@ -434,7 +514,7 @@ class GrainGenerator:
         w = self._weights
         return ((radii - self.model_.mean_) * w) @ np.asarray(self.model_.modes_)[:k].T
 
-    def _accept(self, radii: np.ndarray) -> np.ndarray:
+    def _valid(self, radii: np.ndarray) -> np.ndarray:
         """(BATCH,) True for the candidates whose radii are all finite, positive and at least
         the floor: from the row minimum and maximum (NaN propagates into both and fails the
         comparisons, an infinite radius makes the maximum infinite)."""
@@ -442,6 +522,18 @@ class GrainGenerator:
         high = radii.max(axis=1)
         with np.errstate(invalid="ignore"):
             return (low > 0) & (low >= self.radius_floor_) & (high < np.inf)
+
+    def _accept(self, radii: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """(BATCH,) True for the candidates kept: valid (:meth:`_valid`) and, with a calibration,
+        kept by it (one uniform of ``rng`` per candidate, drawn for every batch)."""
+        ok = self._valid(radii)
+        if self.calibration_ is None:
+            return ok
+        u = rng.random(len(radii))
+        idx = np.flatnonzero(ok)
+        if len(idx):
+            ok[idx] = u[idx] < self.calibration_.probability(self._measure(radii[idx]))
+        return ok
 
     def _stream(self, n: int, rng: np.random.Generator, chunk, max_rounds: int | None,
                 alloc=None, scratch: list | None = None
@@ -473,7 +565,7 @@ class GrainGenerator:
                 if scratch is not None:
                     scratch.append(radii)
             rounds += 1
-            idx = np.flatnonzero(self._accept(radii))
+            idx = np.flatnonzero(self._accept(radii, rng))
             valid_in_batches += len(idx)
             before = drawn
             need = n - accepted
@@ -488,9 +580,10 @@ class GrainGenerator:
                 raise GrainshapeError(
                     f"{rate:.2%} of {rounds * BATCH} generated candidates were rejected "
                     f"(a radius below radius_floor={self.radius_floor_:.4g} {self._unit()} or not "
-                    f"finite): the {self.copula}/{self.marginal} model with {self.n_modes_} modes "
-                    "does not produce valid grains; lower radius_floor, use fewer modes or "
-                    "another marginal"
+                    "finite" + ("" if self.calibration_ is None else ", or by the calibration on "
+                                f"{list(self.calibrate)}") + f"): the {self.copula}/{self.marginal} "
+                    f"model with {self.n_modes_} modes does not produce valid grains; lower "
+                    "radius_floor, use fewer modes or another marginal"
                 )
             # Emit full chunks in stream order, cutting the accepted candidates of this batch.
             if self.is_paper_method:
@@ -695,7 +788,8 @@ class GrainGenerator:
     def save(self, path: str | os.PathLike) -> Path:
         """Write the fitted generator, with its shape model embedded, to one ``.npz`` archive.
 
-        ``kind="grain-generator"``, ``format_version=2``; written atomically. The model is stored as
+        ``kind="grain-generator"``, ``format_version=2`` (3 with a calibration, whose reference
+        and pilot values it holds); written atomically. The model is stored as
         the bytes of its own archive (``ShapeModel.save``), so the file is self-contained; so is
         the working model of a ``normalize`` / ``transform`` generator (``work_model_file``), so a
         loaded generator draws exactly the same grains on any machine. Version 1 files (no
@@ -708,12 +802,20 @@ class GrainGenerator:
         if not self.is_paper_method:
             arrays["work_model_file"] = self._model_bytes(self.work_model_)
         arrays.update({f"dep_{k}": np.asarray(v) for k, v in self.dependence_.to_arrays().items()})
+        if self.calibration_ is not None:
+            arrays.update({f"cal_{k}": v for k, v in self.calibration_.to_arrays().items()})
         meta = {"copula": self.copula, "marginal": self.marginal, "n_modes": self.n_modes_,
                 "radius_floor": self.radius_floor, "radius_floor_used": self.radius_floor_,
                 "normalize": self.normalize, "transform": self.transform, "energy": self.energy,
+                "calibrate": None if self.calibrate is None else list(self.calibrate),
+                "calibration_cap_quantile": (None if self.calibration_ is None
+                                             else self.calibration_.cap_quantile),
                 "model_fingerprint": _model_fingerprint(self.model_),
                 "grainshape_version": __version__}
-        return save_archive(path, kind=_KIND, format_version=_FORMAT_VERSION, arrays=arrays,
+        # version 3 only when it is needed, so files without calibration stay readable by the
+        # grainshape versions that read version 2
+        version = _FORMAT_VERSION if self.calibration_ is not None else 2
+        return save_archive(path, kind=_KIND, format_version=version, arrays=arrays,
                             meta=meta)
 
     @classmethod
@@ -746,7 +848,12 @@ class GrainGenerator:
             # Version 1 files knew only the paper's method.
             normalize = meta.get("normalize") if version >= 2 else None
             transform = str(meta.get("transform", "linear")) if version >= 2 else "linear"
-        except (KeyError, TypeError, ValueError) as exc:
+            calibrate = meta.get("calibrate") if version >= 3 else None
+            cal_arrays = {k[4:]: v for k, v in arrays.items() if k.startswith("cal_")}
+            if calibrate is not None:
+                calibrate = _check_calibrate(calibrate)
+                cap_quantile = float(meta["calibration_cap_quantile"])
+        except (KeyError, TypeError, ValueError, ParameterError) as exc:
             raise ModelFileError(path, f"grain generator file lacks or has invalid entries ({exc})"
                                  ) from None
         if copula not in COPULAS or marginal not in MARGINAL_KINDS:
@@ -768,7 +875,7 @@ class GrainGenerator:
         try:
             gen = cls(copula=copula, marginal=marginal, n_modes=n_modes,
                       radius_floor=None if floor is None else float(floor),
-                      normalize=normalize, transform=transform)
+                      normalize=normalize, transform=transform, calibrate=calibrate)
             gen._learn_model(model, work_model=work)
             # energy only chose n_modes at fit time; it is kept as a record.
             energy = meta.get("energy") if version >= 2 else None
@@ -784,7 +891,33 @@ class GrainGenerator:
         gen.dependence_ = dep
         gen.marginals_ = (None if copula == "normal"
                           else EmpiricalMarginal(kind=marginal).fit(gen._training()))
+        if calibrate is not None:
+            try:
+                gen.calibration_ = DescriptorCalibration.from_arrays(calibrate, cal_arrays,
+                                                                     cap_quantile)
+            except (KeyError, ParameterError) as exc:
+                raise ModelFileError(path, f"grain generator file has an invalid calibration "
+                                           f"({exc})") from None
         return gen
+
+
+def _check_calibrate(calibrate) -> tuple[str, ...] | None:
+    """``calibrate`` as a tuple of distinct radial descriptor names, or None."""
+    if calibrate is None:
+        return None
+    from ..geometry import descriptor_names
+
+    names = (calibrate,) if isinstance(calibrate, str) else calibrate
+    try:
+        names = tuple(str(n) for n in names)
+    except TypeError:
+        raise ParameterError(f"`calibrate` must be descriptor names, got {calibrate!r}") from None
+    allowed = descriptor_names("radial")
+    bad = [n for n in names if n not in allowed]
+    if not names or bad or len(set(names)) != len(names):
+        raise ParameterError(f"`calibrate` must name distinct radial descriptors of "
+                             f"{allowed}, got {list(names)}")
+    return names
 
 
 def _reconstruct(model, a: np.ndarray, out: np.ndarray | None) -> np.ndarray:

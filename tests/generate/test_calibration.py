@@ -1,0 +1,146 @@
+"""Descriptor calibration of the generator (``GrainGenerator(calibrate=...)``): a density-ratio
+rejection that brings chosen descriptors of the generated grains to a reference distribution."""
+
+import numpy as np
+import pytest
+from scipy.stats import ks_2samp, kstest, norm
+
+from grainshape._files import load_archive, save_archive
+from grainshape.errors import ModelFileError, ParameterError
+from grainshape.generate import GrainGenerator
+from grainshape.generate._calibration import DescriptorCalibration
+from grainshape.geometry import radial_properties
+
+
+def _kept(cal, values, seed=0):
+    u = np.random.default_rng(seed).random(len(values))
+    return values[u < cal.probability(values)]
+
+
+def test_rejection_gives_the_reference_density():
+    # candidates N(0, 1), reference N(0.5, 0.7): the kept candidates follow the reference
+    rng = np.random.default_rng(1)
+    pilot = rng.normal(0.0, 1.0, (6000, 1))
+    reference = rng.normal(0.5, 0.7, (400, 1))
+    cal = DescriptorCalibration(("x",), reference, pilot)
+    candidates = np.random.default_rng(2).normal(0.0, 1.0, (12000, 1))
+    kept = _kept(cal, candidates)[:, 0]
+    assert abs(kept.mean() - 0.5) < 0.05 and abs(kept.std() - 0.7) < 0.05
+    # the reference sample itself, smoothed by its kernel estimate (Scott's bandwidth)
+    assert ks_2samp(kept[:2000], reference[:, 0]).pvalue > 0.05
+    assert kstest(candidates[:2000, 0], norm(0.5, 0.7).cdf).pvalue < 1e-6   # it had to move
+    assert 0.2 < cal.acceptance < 0.9
+    assert abs(cal.acceptance - len(kept) / len(candidates)) < 0.02
+
+
+def test_same_distribution_is_left_alone():
+    rng = np.random.default_rng(3)
+    pilot = rng.normal(size=(8000, 2))
+    cal = DescriptorCalibration(("a", "b"), rng.normal(size=(300, 2)), pilot)
+    kept = _kept(cal, rng.normal(size=(20000, 2)))
+    assert np.all(np.abs(kept.mean(axis=0)) < 0.08)
+    assert np.all(np.abs(kept.std(axis=0) - 1.0) < 0.08)
+    np.testing.assert_array_equal(cal.probability(np.array([[np.nan, 0.0]])), [0.0])
+
+
+@pytest.mark.parametrize("reference, pilot, match", [
+    (np.ones((50, 1)), np.random.default_rng(0).normal(size=(100, 1)), "same value"),
+    (np.zeros((2, 1)), np.zeros((100, 1)), "needs more than"),
+    (np.zeros((50, 2)), np.zeros((100, 1)), "must be"),
+])
+def test_calibration_errors(reference, pilot, match):
+    with pytest.raises(ParameterError, match=match):
+        DescriptorCalibration(("x",) * reference.shape[1], reference, pilot)
+
+
+def _sphericity(radii, directions):
+    return np.asarray(radial_properties(radii, directions, descriptors=("sphericity",))
+                      .table()["sphericity"])
+
+
+@pytest.fixture(scope="module")
+def shifted(synthetic_model, synthetic_radii, directions):
+    """A generator calibrated to sphericities 0.02 above the training grains' own."""
+    sph = _sphericity(synthetic_radii, directions)
+    gen = GrainGenerator(calibrate=("sphericity",)).fit(
+        synthetic_model, reference={"sphericity": sph + 0.02})
+    return gen, sph
+
+
+def test_generator_follows_the_reference(shifted, synthetic_model, directions):
+    gen, sph = shifted
+    plain = _sphericity(GrainGenerator().fit(synthetic_model).sample(400, 1).radii, directions)
+    calibrated = _sphericity(gen.sample(400, 1).radii, directions)
+    assert ks_2samp(plain, sph + 0.02).pvalue < 1e-3          # the paper's method is off it
+    assert ks_2samp(calibrated, sph + 0.02).pvalue > 0.05     # the calibrated one is not
+    assert np.median(calibrated) - np.median(plain) > 0.01
+    assert 0.1 < gen.calibration_.acceptance < 0.9
+
+
+def test_default_reference_is_the_training_radial_meshes(synthetic_model, synthetic_radii,
+                                                        directions):
+    gen = GrainGenerator(calibrate="sphericity").fit(synthetic_model)
+    np.testing.assert_allclose(gen.calibration_.reference[:, 0],
+                               _sphericity(synthetic_model.reconstruct(
+                                   synthetic_model.coefficients_), directions))
+    assert gen.calibrate == ("sphericity",)
+
+
+def test_seeds_stream_and_rejection_rate(shifted):
+    gen, _ = shifted
+    a = gen.sample(250, 5)
+    np.testing.assert_array_equal(a.radii, gen.sample(250, 5).radii)
+    assert not np.array_equal(a.radii, gen.sample(250, 6).radii)
+    pieces = list(gen.sample_iter(250, 5, chunk=70))
+    np.testing.assert_array_equal(np.concatenate([p.radii for p in pieces]), a.radii)
+    assert a.rejection_rate > 0.1          # the calibration rejects candidates, and says so
+    assert a.settings["calibrate"] == ["sphericity"]
+
+
+def test_save_load_round_trip(shifted, tmp_path, synthetic_model):
+    gen, _ = shifted
+    path = gen.save(tmp_path / "gen.npz")
+    _, meta, version = load_archive(path, kind="grain-generator", max_version=3)
+    assert version == 3 and meta["calibrate"] == ["sphericity"]
+    back = GrainGenerator.load(path)
+    np.testing.assert_array_equal(back.sample(120, 9).radii, gen.sample(120, 9).radii)
+    assert back.calibration_.cap == pytest.approx(gen.calibration_.cap, rel=1e-12)
+    # without calibration the file stays at version 2 (readable by older grainshape)
+    plain = GrainGenerator().fit(synthetic_model).save(tmp_path / "plain.npz")
+    assert load_archive(plain, kind="grain-generator", max_version=3)[2] == 2
+
+
+def test_corrupt_calibration_in_file(shifted, tmp_path):
+    gen, _ = shifted
+    arrays, meta, _ = load_archive(gen.save(tmp_path / "gen.npz"), kind="grain-generator",
+                                   max_version=3)
+    broken = {k: v for k, v in arrays.items() if k != "cal_pilot"}
+    save_archive(tmp_path / "nopilot.npz", kind="grain-generator", format_version=3,
+                 arrays=broken, meta=meta)
+    with pytest.raises(ModelFileError, match="nopilot.npz: .*invalid calibration"):
+        GrainGenerator.load(tmp_path / "nopilot.npz")
+    save_archive(tmp_path / "badname.npz", kind="grain-generator", format_version=3,
+                 arrays=arrays, meta={**meta, "calibrate": ["no_such_descriptor"]})
+    with pytest.raises(ModelFileError, match="badname.npz"):
+        GrainGenerator.load(tmp_path / "badname.npz")
+
+
+@pytest.mark.parametrize("calibrate, match", [
+    (("no_such_descriptor",), "radial descriptors"),
+    (("sphericity", "sphericity"), "distinct"),
+    ((), "radial descriptors"),
+    (3, "descriptor names"),
+])
+def test_bad_calibrate_option(calibrate, match):
+    with pytest.raises(ParameterError, match=match):
+        GrainGenerator(calibrate=calibrate)
+
+
+def test_bad_reference(synthetic_model):
+    with pytest.raises(ParameterError, match="no numeric column 'sphericity'"):
+        GrainGenerator(calibrate=("sphericity",)).fit(synthetic_model, reference={"volume": [1]})
+    with pytest.raises(ParameterError, match="has 3 values for the model's 60"):
+        GrainGenerator(calibrate=("sphericity",)).fit(synthetic_model,
+                                                      reference={"sphericity": [1, 2, 3]})
+    with pytest.raises(ParameterError, match="is for a generator with `calibrate`"):
+        GrainGenerator().fit(synthetic_model, reference={"sphericity": np.ones(60)})
