@@ -136,7 +136,15 @@ def generated_table(cache: Cache, m: int, path: str, options: dict, n: int, seed
         opts = dict(options)
         if train is not None and opts.get("n_modes") is not None:
             opts["n_modes"] = min(opts["n_modes"], len(train) - 1)
-        gen = GrainGenerator(**opts).fit(model)
+        reference = None
+        if opts.get("calibrate"):   # the training grains' ORIGINAL descriptors
+            rows = slice(None) if train is None else np.asarray(train)
+            reference = {k: np.asarray(ds.properties[k], dtype=float)[rows]
+                         for k in opts["calibrate"]}
+        gen = GrainGenerator(**opts).fit(model, reference=reference)
+        if reference is not None:
+            print(f"calibration on {opts['calibrate']}: acceptance "
+                  f"{gen.calibration_.acceptance:.3f}", flush=True)
         parts = []
         done = 0
         for chunk in gen.sample_iter(n, seed, chunk=1000):
@@ -206,9 +214,30 @@ def goal(cache: Cache, m: int, path: str, options: dict, sizes, n_angularity: in
         train_orig = {key: np.asarray(v)[train] for key, v in orig.items()}
         result["sets"]["held-out"] = {"n_modes": k, "vs_original": ks(test_orig, table),
                                       "vs_radial": ks(test_rad, table),
-                                      "reference": ks(test_orig, train_orig)}
+                                      "reference": ks(test_orig, train_orig),
+                                      "oracle": oracle(train_orig, test_orig, heldout)}
     result["real_radial_vs_original"] = ks(orig, real_radial)
     return result
+
+
+def oracle(train: dict, test: dict, n: int, repeats: int = 20, seed: int = 0) -> dict:
+    """KS p of the perfect generator of the training grains against the held-out ones.
+
+    The "oracle" reproduces the training originals' distribution exactly: ``n`` draws with
+    replacement from the training grains' own descriptor values, compared with the held-out
+    originals (median p over ``repeats`` draws). No generator fitted on the training grains can
+    be expected to do better; when the oracle fails a descriptor, the split itself does (the
+    training and held-out stones differ by chance), not the generator.
+    """
+    from scipy.stats import ks_2samp
+
+    rng = np.random.default_rng(seed)
+    out = {}
+    for k in EIGHT:
+        a, b = np.asarray(train[k]), np.asarray(test[k])
+        a, b = a[np.isfinite(a)], b[np.isfinite(b)]
+        out[k] = float(np.median([ks_2samp(rng.choice(a, n), b).pvalue for _ in range(repeats)]))
+    return out
 
 
 def _fmt_p(p: float) -> str:
@@ -244,8 +273,18 @@ def print_goal(result: dict, label: str, n_angularity: int) -> None:
         ref = sets["held-out"]["reference"]
         print("reference, real 88 vs real 44 originals: min p "
               f"{min(v[1] for v in ref.values()):.2f}, mean D {np.mean([v[0] for v in ref.values()]):.3f}")
-    fails = [f"{s}: {k} (p {_fmt_p(sets[s]['vs_original'][k][1])})" for s in names for k in EIGHT
-             if sets[s]["vs_original"][k][1] < 0.05]
+        orc = sets["held-out"]["oracle"]
+        print("oracle, the training originals resampled (a perfect generator of the 88), "
+              "held-out p: " + ", ".join(f"{k} {_fmt_p(orc[k])}" for k in EIGHT))
+    fails = []
+    for s in names:
+        for k in EIGHT:
+            p = sets[s]["vs_original"][k][1]
+            if p < 0.05:
+                orc = sets[s].get("oracle", {}).get(k)
+                why = ("" if orc is None or orc >= 0.05 else
+                       f"; the oracle fails it too, p {_fmt_p(orc)}: the split, not the generator")
+                fails.append(f"{s}: {k} (p {_fmt_p(p)}{why})")
     print("short of p >= 0.05: " + ("; ".join(fails) if fails else "none"))
 
 
@@ -338,8 +377,10 @@ def main(argv=None) -> int:
     p.add_argument("--directions", type=int, default=500)
     p.add_argument("--path", choices=("two-stage", "direct"), default="two-stage")
     p.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
-                   help="GrainGenerator option (normalize, transform, energy, n_modes)")
-    p.add_argument("--sizes", default="1000,10000")
+                   help="GrainGenerator option (normalize, transform, energy, n_modes, "
+                   "calibrate=convexity+sphericity: calibrated on the training originals)")
+    p.add_argument("--sizes", default="1000,10000", help="generated set sizes (seeds 1, 2...); "
+                   "'' for the held-out set only")
     p.add_argument("--heldout", type=int, default=1000)
     p.add_argument("--angularity-subset", type=int, default=2000)
     p.add_argument("--routes", action="store_true", help="print the route table")
@@ -358,13 +399,13 @@ def main(argv=None) -> int:
     for item in args.option:
         key, _, value = item.partition("=")
         options[key] = (int(value) if key == "n_modes" else float(value) if key == "energy"
-                        else value)
+                        else tuple(value.split("+")) if key == "calibrate" else value)
     if args.dem:
         dem_view(cache, args.directions, args.path, options, args.dem,
                  budgets=tuple(int(b) for b in args.budgets.split(",")),
                  n_angularity=min(args.angularity_subset, 300), csv=args.csv)
         return 0
-    sizes = tuple(int(s) for s in args.sizes.split(","))
+    sizes = tuple(int(s) for s in args.sizes.split(",") if s)
     result = goal(cache, args.directions, args.path, options, sizes, args.angularity_subset,
                   args.heldout)
     label = (f"{args.directions} directions, {args.path} path, options "
