@@ -307,6 +307,26 @@ def test_generate_recommended_preset_and_explicit_options(study, tmp_path):
     assert gen2.normalize is None and gen2.n_modes_ == 3 and gen2.transform == "log"
 
 
+def test_generate_calibrated_on_the_analysed_scans(study, tmp_path):
+    from grainshape.generate import GrainGenerator
+    from grainshape.radial import RadialDataset
+
+    out = tmp_path / "calibrated"
+    assert main(["generate", str(study), "--count", "30", "--calibrate", "convexity,sphericity",
+                 "--format", "none", "--output", str(out), "-q"]) == 0
+    gen = GrainGenerator.load(out / "generator.npz")
+    assert gen.calibrate == ("convexity", "sphericity")
+    # the reference is the exact descriptors of the eight scans, not their radial meshes
+    props = RadialDataset.load(study / "radial_dataset.npz").properties
+    np.testing.assert_allclose(gen.calibration_.reference,
+                               np.column_stack([props["convexity"], props["sphericity"]]))
+    rows = _csv(out / "properties.csv")
+    assert len(rows) == 30
+    code = main(["generate", str(study), "--count", "5", "--calibrate", "roundness",
+                 "--format", "none", "--output", str(tmp_path / "bad"), "-q"])
+    assert code != 0 and not (tmp_path / "bad").exists()
+
+
 def test_generate_auto_preset_says_what_it_picked(study, tmp_path, capsys):
     from grainshape.generate import GrainGenerator
     from grainshape.validate import AUTO_CANDIDATES, variant_name

@@ -213,6 +213,10 @@ def _add_generate_options(p: argparse.ArgumentParser, d: dict) -> None:
     _opt(p, g, "--transform", choices=("linear", "log"), value=gd["transform"],
          shown=f"{gd['transform']}, the method",
          help="'log': POD of log r, so radii stay positive")
+    _opt(p, g, "--calibrate", metavar="NAMES", value=gd["calibrate"], shown="none",
+         help="descriptor calibration, e.g. 'convexity,sphericity': keep candidates with the "
+              "probability that brings these descriptors to the analysed grains' (the exact "
+              "descriptors of the scans in the analysis folder; docs/generator.md)")
     rec = _D.RECOMMENDED_OPTIONS
     g.add_argument("--preset", choices=("paper", "recommended", "auto"),
                    help="'paper': the method as published (all modes, linear radii: the default); "
@@ -547,7 +551,8 @@ def format_table(headers: Sequence[str], rows: Sequence[Sequence], *, title: str
 
 #: Generator options of the command line -> GrainGenerator parameters.
 _GENERATOR_ARGS = {"copula": "copula", "marginal": "marginal", "modes": "n_modes",
-                   "energy": "energy", "normalize": "normalize", "transform": "transform"}
+                   "energy": "energy", "normalize": "normalize", "transform": "transform",
+                   "calibrate": "calibrate"}
 
 
 def _resolve_options(args: argparse.Namespace, command: str) -> argparse.Namespace:
@@ -878,6 +883,9 @@ def _generator_options(args) -> dict:
     options = {name: getattr(args, arg) for arg, name in _GENERATOR_ARGS.items()}
     if options["normalize"] == "none":
         options["normalize"] = None
+    if isinstance(options["calibrate"], str):
+        options["calibrate"] = tuple(n.strip() for n in options["calibrate"].split(",")
+                                     if n.strip())
     return {k: v for k, v in options.items() if v != _D.GENERATOR[k]}
 
 

@@ -466,6 +466,19 @@ def find_model_file(path: str | os.PathLike) -> Path:
     return path
 
 
+def _calibration_reference(model_path) -> dict | None:
+    """The analysed grains' exact descriptors (``radial_dataset.npz`` of the analysis folder of
+    ``model_path``), the reference of a calibrated generator; None when the folder has none
+    (the generator then calibrates on its training grains' radial meshes)."""
+    from .radial import RadialDataset
+
+    path = Path(model_path)
+    dataset = (path if path.is_dir() else path.parent) / "radial_dataset.npz"
+    if not dataset.is_file():
+        return None
+    return {k: np.asarray(v) for k, v in RadialDataset.load(dataset).properties.items()}
+
+
 def _skipped_model(folder: Path) -> str:
     """Why an analysis folder has no model, from its manifest ("" if it does not say)."""
     from ._files import read_manifest
@@ -556,7 +569,9 @@ def generate(model_path: str | os.PathLike, *, count: int = _d.GENERATE["count"]
     if fmt in ("yade", "lmgc90") and count > 100_000:
         raise ParameterError(f"`count` of {count} grains in one {fmt} scene is beyond what a "
                              "polyhedral DEM run takes; write fewer or use `fmt`='none'")
-    generator = open_generator(find_model_file(model_path), **dict(options or {}))
+    options = dict(options or {})
+    reference = _calibration_reference(model_path) if options.get("calibrate") else None
+    generator = open_generator(find_model_file(model_path), reference=reference, **options)
     if fmt in ("stl", "obj", "ply"):
         # one file per grain: a radial mesh of M vertices and 2 M - 4 triangles is about 120 M
         # bytes in any of the three formats (binary STL 100 M, OBJ text up to 120 M)

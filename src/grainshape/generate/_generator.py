@@ -940,12 +940,13 @@ def _reconstruct(model, a: np.ndarray, out: np.ndarray | None) -> np.ndarray:
     return out
 
 
-def open_generator(path: str | os.PathLike, **options) -> GrainGenerator:
+def open_generator(path: str | os.PathLike, reference=None, **options) -> GrainGenerator:
     """A fitted generator from a grain-generator file, or from a shape-model file.
 
     The file's kind is read from its header (:func:`grainshape._files.archive_kind`): a generator
     file is loaded as saved (``options`` must then be empty); a shape model file gives
-    ``GrainGenerator(**options).fit(model)``.
+    ``GrainGenerator(**options).fit(model, reference=reference)`` (``reference``: the training
+    grains' descriptors for ``calibrate``).
 
     Raises
     ------
@@ -965,6 +966,6 @@ def open_generator(path: str | os.PathLike, **options) -> GrainGenerator:
                                  f"got options {sorted(options)}")
         return GrainGenerator.load(path)
     if kind == MODEL_KIND:
-        return GrainGenerator(**options).fit(ShapeModel.load(path))
+        return GrainGenerator(**options).fit(ShapeModel.load(path), reference=reference)
     raise ModelFileError(path, f"is a grainshape {kind!r} file, expected a {_KIND!r} or "
                                f"{MODEL_KIND!r} file")

@@ -306,7 +306,7 @@ def specimen(model, grading, *, output, density: float, mass: float | None = Non
     from ..geometry import property_columns, radial_properties
     from ..plot import grading_figure, save_figure
     from ..radial import radial_mesh
-    from ..workflow import export_meshes, find_model_file
+    from ..workflow import _calibration_reference, export_meshes, find_model_file
     from ._grading import grading_of
     from ._specimen import draw_specimen
 
@@ -319,7 +319,9 @@ def specimen(model, grading, *, output, density: float, mass: float | None = Non
         raise ParameterError(f"`figure_format` must be png, svg or pdf, got {figure_format!r}")
     target = grading_of(grading)
     target.check_complete()
-    generator = open_generator(find_model_file(model), **dict(options or {}))
+    options = dict(options or {})
+    reference = _calibration_reference(model) if options.get("calibrate") else None
+    generator = open_generator(find_model_file(model), reference=reference, **options)
     sp = draw_specimen(generator, target, density=density, mass=mass, count=count, rng=seed,
                        shapes=shapes, progress=bar("sieve sizes"))
     ds = generator.model_.directions_
