@@ -1,6 +1,7 @@
 import csv
 import json
 
+import numpy as np
 import pytest
 
 from grainshape.errors import ParameterError
@@ -227,3 +228,21 @@ def test_angularity_on_request(synthetic_dataset, synthetic_model):
     with pytest.raises(ParameterError, match="no angularity of the original meshes"):
         validation_study(ds, synthetic_model, sizes=(30,), variants=(("gaussian", "exact"),),
                          variant_sizes=(30,), spread_seeds=1, heldout_size=None, angularity=5)
+
+
+def test_calibrated_generator_uses_the_original_descriptors(synthetic_dataset, synthetic_model):
+    # originals 0.02 more spherical than their radial meshes: the calibrated study's grains follow
+    # the originals' (dataset.properties), for the full set and for the held-out model alike
+    from types import SimpleNamespace
+
+    props = dict(synthetic_dataset.properties)
+    props["sphericity"] = np.asarray(props["sphericity"]) + 0.02
+    shifted = SimpleNamespace(**{**vars(synthetic_dataset), "properties": props})
+    kw = dict(sizes=(300,), variants=VARIANTS[:1], variant_sizes=(100,), heldout_size=300,
+              spread_seeds=1, rng=2)
+    plain = validation_study(shifted, synthetic_model, **kw)
+    cal = validation_study(shifted, synthetic_model,
+                           generator_options={"calibrate": ("sphericity",)}, **kw)
+    for a, b in ((plain.radial[300], cal.radial[300]),
+                 (plain.heldout.vs_test, cal.heldout.vs_test)):
+        assert b.row("sphericity").other_median > a.row("sphericity").other_median + 0.005

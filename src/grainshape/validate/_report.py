@@ -66,7 +66,7 @@ DEFAULT_VARIANTS = tuple((c, m) for c in ("gaussian", "student-t", "independent"
     ("gaussian", "exact", dict(RECOMMENDED_OPTIONS)),
 )
 #: Generator options a variant may set (keyword options of GrainGenerator).
-VARIANT_OPTIONS = ("n_modes", "energy", "normalize", "transform", "radius_floor")
+VARIANT_OPTIONS = ("n_modes", "energy", "normalize", "transform", "radius_floor", "calibrate")
 _CSV_FIELDS = ("check", "set", "descriptor", "statistic", "pvalue", "n_real", "n_other",
                "real_median", "other_median")
 
@@ -574,11 +574,20 @@ class _RealGrains:
             out["n_modes"] = min(out["n_modes"], k_max)
         return out
 
-    def generator(self, copula: str, marginal: str, opts: dict, model=None, k_max=None):
+    def generator(self, copula: str, marginal: str, opts: dict, model=None, k_max=None,
+                  rows=None):
+        """A fitted generator; a calibrated one (``calibrate``) on the exact descriptors of the
+        original grains ``rows`` (all by default) when the dataset holds them."""
         from ..generate import GrainGenerator
 
+        reference = None
+        props = getattr(self.dataset, "properties", None) or {}
+        if opts.get("calibrate") and all(k in props for k in opts["calibrate"]):
+            pick = slice(None) if rows is None else rows
+            reference = {k: np.asarray(props[k], dtype=float)[pick] for k in opts["calibrate"]}
         return GrainGenerator(copula=copula, marginal=marginal,
-                              **self.options_for(opts, k_max)).fit(model or self.model)
+                              **self.options_for(opts, k_max)).fit(model or self.model,
+                                                                   reference=reference)
 
 
 def _size_sets(real: _RealGrains, default, sizes):
@@ -617,7 +626,7 @@ def _heldout_check(real: _RealGrains, copula: str, marginal: str, options: dict,
     sub_model = ShapeModel(centered=getattr(real.model, "centered", True)).fit(
         _subset(real.dataset, train))
     sub_gen = real.generator(copula, marginal, options, model=sub_model,
-                             k_max=sub_model.coefficients_.shape[1])
+                             k_max=sub_model.coefficients_.shape[1], rows=train)
     s = real.seed("held-out", size)
     table = real.measure(sub_gen.sample(size, s).radii, angularity=real.angularity)
     pick = {k: np.asarray(v) for k, v in real.radial.items()}
