@@ -87,6 +87,9 @@ def variant_name(copula: str, marginal: str, options: dict | None = None) -> str
     for key in ("energy", "n_modes", "radius_floor"):
         if options.get(key) is not None:
             parts.append(f"{key}={options[key]:g}")
+    if options.get("calibrate"):
+        names = options["calibrate"]
+        parts.append("calibrate=" + "+".join((names,) if isinstance(names, str) else names))
     return f"{base} [{', '.join(parts)}]" if parts else base
 
 

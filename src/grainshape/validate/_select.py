@@ -10,6 +10,8 @@ thresholds and with all modes -- by cross-validation against the **original** gr
   ``dataset.properties``: two-sample KS statistic ``D`` per descriptor);
 * a candidate's score is the mean over the folds of its **worst** descriptor's ``D`` (every
   descriptor must match, so the worst one decides);
+* calibrated candidates (``calibrate``: :mod:`grainshape.generate._calibration`) are
+  calibrated on the training folds' originals only, never on the held-out ones;
 * the candidate with the lowest score is picked, and the selection says which, with its score,
   the runner-up's and the published method's. No threshold is fixed in advance: the energy
   grid is searched on the grains given.
@@ -33,6 +35,8 @@ from ..errors import ParameterError
 __all__ = ["AUTO_CANDIDATES", "Selection", "select_generator"]
 
 _ENERGIES = (0.95, 0.975, 0.99, 0.995)
+#: The descriptors of the calibrated candidates.
+CALIBRATED = ("convexity", "sphericity")
 #: The candidates of ``--preset auto`` (generator options); the first is the published method.
 AUTO_CANDIDATES: tuple[dict, ...] = (
     {},
@@ -40,8 +44,16 @@ AUTO_CANDIDATES: tuple[dict, ...] = (
     {"normalize": "mean_radius", "transform": "log"},
     *({"transform": "log", "energy": e} for e in _ENERGIES),
     *({"normalize": "mean_radius", "transform": "log", "energy": e} for e in _ENERGIES),
+    # descriptor calibration on the training originals (grainshape.generate._calibration)
+    {"calibrate": CALIBRATED},
+    {"normalize": "mean_radius", "transform": "log", "energy": 0.99, "calibrate": CALIBRATED},
 )
 _SEVEN = ("volume", "area", "mean_radius", "elongation", "flatness", "sphericity", "convexity")
+
+
+def _calibrated(options: dict) -> tuple[str, ...]:
+    cal = options.get("calibrate") or ()
+    return (cal,) if isinstance(cal, str) else tuple(cal)
 
 
 def _name(options: dict) -> str:
@@ -140,6 +152,8 @@ def select_generator(dataset, *, candidates: Sequence[dict] = AUTO_CANDIDATES, f
         raise ParameterError("the original grains' descriptors are missing: `dataset.properties`"
                              f" (or `reference`) must hold some of {_SEVEN}")
     ref = {k: np.asarray(v, dtype=float) for k, v in ref.items()}
+    # a calibrated candidate needs the originals' values of its descriptors
+    candidates = [c for c in candidates if all(k in names for k in _calibrated(c))]
     with_ang = "angularity" in ref and len(ref["angularity"]) == n
     g = np.random.default_rng(rng)
     part = np.array_split(g.permutation(n), folds)
@@ -155,7 +169,9 @@ def select_generator(dataset, *, candidates: Sequence[dict] = AUTO_CANDIDATES, f
         opts = dict(opts)
         if opts.get("n_modes") is not None:
             opts["n_modes"] = min(opts["n_modes"], model.coefficients_.shape[1])
-        return GrainGenerator(**opts).fit(model)
+        cal = _calibrated(opts)
+        reference = {k: ref[k][train] for k in cal} if cal else None
+        return GrainGenerator(**opts).fit(model, reference=reference)
 
     def score(ci: int, opts: dict, angular: bool):
         per_fold, worst, k = [], [], None
