@@ -162,7 +162,8 @@ def test_config_records_every_effective_option(study, tmp_path, monkeypatch):
     assert used == {"model": str(study), "count": 5, "seed": 0, "copula": "gaussian",
                     "marginal": "exact", "normalize": "none", "transform": "linear",
                     "format": "none", "convex": False, "properties": "all", "jobs": 1}
-    assert "not set (their defaults): energy, max-vertices, modes, preset, scheduler" in text
+    assert ("not set (their defaults): calibrate, energy, max-vertices, modes, preset, "
+            "scheduler") in text
     # the defaults change: the recorded file still gives the same grains, the bare command not
     monkeypatch.setitem(_defaults.GENERATE, "seed", 8)
     monkeypatch.setitem(_defaults.GENERATOR, "copula", "independent")
