@@ -63,6 +63,11 @@ ROUTES = (
      {"normalize": "mean_radius", "transform": "log", "energy": 0.99}),
     ("10000 dirs, mean_radius + log, all modes", 10000, "direct",
      {"normalize": "mean_radius", "transform": "log"}),
+    ("paper, calibrated (convexity, sphericity)", 500, "two-stage",
+     {"calibrate": ("convexity", "sphericity")}),
+    ("10000 dirs, mean_radius + log, energy 0.99, calibrated (convexity, sphericity)", 10000,
+     "direct", {"normalize": "mean_radius", "transform": "log", "energy": 0.99,
+                "calibrate": ("convexity", "sphericity")}),
 )
 
 

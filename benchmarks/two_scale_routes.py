@@ -21,6 +21,12 @@ with exact marginals. The fine relief comes from:
 ``donor``
     the relief (modes beyond ``kc``) of a real stone of similar coarse shape: one of the
     ``--knn`` nearest in the standardised coarse coefficients.
+``closing``
+    not a second scale but a filter of the best route's grains (energy 0.99, 75 modes): a
+    morphological closing of ``log r`` on the sphere with the paraboloid ``theta^2 / (2 beta)``
+    (``--beta``; a ball pressed on the surface from outside, of radius ``beta`` times the local
+    radius), which fills the dents narrower than the ball and keeps every bump and edge.
+    ``--real`` closes the real stones' own radial meshes instead.
 
 Descriptors and KS tests against the 132 original meshes are those of
 ``benchmarks/original_match.py`` (its cache is shared). Usage::
@@ -28,6 +34,7 @@ Descriptors and KS tests against the 132 original meshes are those of
     nice .venv/bin/python benchmarks/two_scale_routes.py field --kc 30
     nice .venv/bin/python benchmarks/two_scale_routes.py facets --kc 45 --vertices 96 --real
     nice .venv/bin/python benchmarks/two_scale_routes.py donor --kc 20
+    nice .venv/bin/python benchmarks/two_scale_routes.py closing --beta 0.1 --angularity-subset 100
     nice .venv/bin/python benchmarks/two_scale_routes.py coherence     # relief vs coarse curvature
 
 About 10 minutes a run on a busy 2-core machine (500 grains, angularity on 150).
@@ -147,7 +154,43 @@ def donor_route(args, ds, gen, rng):
     return np.exp(y) * np.exp(log_size)[:, None]
 
 
-ROUTES = {"field": field_route, "facets": facets_route, "donor": donor_route}
+def _neighbours(d: np.ndarray, theta_max: float) -> tuple[np.ndarray, np.ndarray]:
+    """(M, K) indices of the directions within ``theta_max`` of each (padded with itself) and
+    their angles."""
+    from scipy.spatial import cKDTree
+
+    lists = cKDTree(d).query_ball_point(d, 2 * np.sin(theta_max / 2))
+    idx = np.repeat(np.arange(len(d))[:, None], max(len(v) for v in lists), axis=1)
+    for i, v in enumerate(lists):
+        idx[i, :len(v)] = v
+    return idx, np.arccos(np.clip(np.einsum("ij,ikj->ik", d, d[idx]), -1.0, 1.0))
+
+
+def closing_route(args, ds, gen, rng):
+    from grainshape.generate import GrainGenerator
+    from grainshape.pod import ShapeModel
+
+    if args.real:
+        radii = np.asarray(ds.radii)
+    else:
+        best = GrainGenerator(normalize="mean_radius", transform="log", energy=0.99)
+        radii = np.asarray(best.fit(ShapeModel().fit(ds)).sample(args.n, args.seed).radii)
+    d = np.asarray(ds.directions.directions)
+    # the paraboloid reaches 0.6 (in log r) at theta_max: beyond it no relief is that deep
+    idx, ang = _neighbours(d, min(np.sqrt(2 * args.beta * 0.6), 0.6))
+    pen = ang ** 2 / (2 * args.beta)
+    f = np.log(radii)
+    out = np.empty_like(f)
+    for s in range(0, len(f), 16):
+        dilated = (f[s:s + 16][:, idx] - pen).max(axis=2)
+        out[s:s + 16] = (dilated[:, idx] + pen).min(axis=2)
+    print(f"closing beta {args.beta}: {idx.shape[1]} neighbours, mean change of log r "
+          f"{np.mean(out - f):.4f}")
+    return np.exp(out)
+
+
+ROUTES = {"field": field_route, "facets": facets_route, "donor": donor_route,
+          "closing": closing_route}
 
 
 def coherence(args, ds, gen) -> None:
@@ -189,7 +232,9 @@ def main(argv=None) -> int:
     p.add_argument("--vertices", type=int, default=96, help="facets: vertices per grain")
     p.add_argument("--separation", type=float, default=0.7, help="facets: dart-throwing "
                    "minimum separation, fraction of the mean vertex spacing")
-    p.add_argument("--real", action="store_true", help="facets: facet the real stones' shapes")
+    p.add_argument("--real", action="store_true", help="facets / closing: the real stones' "
+                   "shapes instead of generated ones")
+    p.add_argument("--beta", type=float, default=0.1, help="closing: ball radius / local radius")
     p.add_argument("--knn", type=int, default=3, help="donor: draw among the k nearest")
     p.add_argument("--directions", type=int, default=10000)
     p.add_argument("--n", type=int, default=500)
