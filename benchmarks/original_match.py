@@ -245,6 +245,23 @@ def oracle(train: dict, test: dict, n: int, repeats: int = 20, seed: int = 0) ->
     return out
 
 
+def oracle_splits(cache: Cache, splits: int, n: int = 1000) -> None:
+    """The oracle on the held-out split of seeds 0 .. ``splits - 1``: can a perfect generator of
+    the training two thirds pass all eight descriptors against the held-out third?"""
+    orig = original_table(cache)
+    total = len(orig["volume"])
+    print(f"\nOracle (the training originals resampled, {n} draws) against the held-out third, "
+          "KS p per split seed:")
+    print("| split | " + " | ".join(k[:5] for k in EIGHT) + " | min |")
+    print("|" + "---|" * (len(EIGHT) + 2))
+    for seed in range(splits):
+        train, test = split(total, seed)
+        o = oracle({k: np.asarray(v)[train] for k, v in orig.items()},
+                   {k: np.asarray(v)[test] for k, v in orig.items()}, n)
+        print(f"| {seed} | " + " | ".join(_fmt_p(o[k]) for k in EIGHT)
+              + f" | {_fmt_p(min(o.values()))} |")
+
+
 def _fmt_p(p: float) -> str:
     return f"{p:.2g}" if p < 0.01 else f"{p:.2f}"
 
@@ -389,6 +406,8 @@ def main(argv=None) -> int:
     p.add_argument("--heldout", type=int, default=1000)
     p.add_argument("--angularity-subset", type=int, default=2000)
     p.add_argument("--routes", action="store_true", help="print the route table")
+    p.add_argument("--oracle-splits", type=int, metavar="N", help="print the held-out oracle "
+                   "(a perfect generator of the training stones) on split seeds 0 .. N-1")
     p.add_argument("--cache", default="/tmp/grainshape-original-match")
     p.add_argument("--json", help="write the goal table as JSON")
     p.add_argument("--dem", type=int, metavar="N", help="print the DEM view instead: hulls at "
@@ -399,6 +418,9 @@ def main(argv=None) -> int:
     cache = Cache(Path(args.cache))
     if args.routes:
         routes(cache, min(args.angularity_subset, 300))
+        return 0
+    if args.oracle_splits:
+        oracle_splits(cache, args.oracle_splits)
         return 0
     options = {}
     for item in args.option:
