@@ -230,7 +230,9 @@ def test_angularity_on_request(synthetic_dataset, synthetic_model):
                          variant_sizes=(30,), spread_seeds=1, heldout_size=None, angularity=5)
 
 
-def test_calibrated_generator_uses_the_original_descriptors(synthetic_dataset, synthetic_model):
+@pytest.mark.parametrize("calibrate", [("sphericity",), "sphericity"])
+def test_calibrated_generator_uses_the_original_descriptors(synthetic_dataset, synthetic_model,
+                                                            calibrate):
     # originals 0.02 more spherical than their radial meshes: the calibrated study's grains follow
     # the originals' (dataset.properties), for the full set and for the held-out model alike
     from types import SimpleNamespace
@@ -242,7 +244,7 @@ def test_calibrated_generator_uses_the_original_descriptors(synthetic_dataset, s
               spread_seeds=1, rng=2)
     plain = validation_study(shifted, synthetic_model, **kw)
     cal = validation_study(shifted, synthetic_model,
-                           generator_options={"calibrate": ("sphericity",)}, **kw)
+                           generator_options={"calibrate": calibrate}, **kw)
     for a, b in ((plain.radial[300], cal.radial[300]),
                  (plain.heldout.vs_test, cal.heldout.vs_test)):
         assert b.row("sphericity").other_median > a.row("sphericity").other_median + 0.005

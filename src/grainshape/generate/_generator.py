@@ -88,8 +88,8 @@ BATCH = 1024
 #: changes which random numbers a grain gets).
 STREAM_BLOCK = 1000
 _KIND = "grain-generator"
-_FORMAT_VERSION = 3  # 2: normalize / transform / energy and the working model; 3: calibrate
-#: (reads 1 and 2)
+# 2: normalize / transform / energy and the working model; 3: calibrate (reads 1 and 2)
+_FORMAT_VERSION = 3
 NORMALIZE_OPTIONS = (None, "mean_radius")
 TRANSFORMS = ("linear", "log")
 _MODEL_ATTRS = ("mean_", "modes_", "coefficients_", "eigenvalues_", "reconstruct")
@@ -287,7 +287,7 @@ class GrainGenerator:
                 raise ParameterError(f"`energy` must be a number in (0, 1], got {energy!r}")
             energy = float(energy)
         n_modes = check_int(n_modes, "n_modes", low=1, none=True)
-        calibrate = _check_calibrate(calibrate)
+        calibrate = calibrate_names(calibrate)
         radius_floor = check_float(radius_floor, "radius_floor", low=0.0, none=True)
         self.copula = copula
         self.marginal = marginal
@@ -851,7 +851,7 @@ class GrainGenerator:
             calibrate = meta.get("calibrate") if version >= 3 else None
             cal_arrays = {k[4:]: v for k, v in arrays.items() if k.startswith("cal_")}
             if calibrate is not None:
-                calibrate = _check_calibrate(calibrate)
+                calibrate = calibrate_names(calibrate)
                 cap_quantile = float(meta["calibration_cap_quantile"])
         except (KeyError, TypeError, ValueError, ParameterError) as exc:
             raise ModelFileError(path, f"grain generator file lacks or has invalid entries ({exc})"
@@ -901,8 +901,9 @@ class GrainGenerator:
         return gen
 
 
-def _check_calibrate(calibrate) -> tuple[str, ...] | None:
-    """``calibrate`` as a tuple of distinct radial descriptor names, or None."""
+def calibrate_names(calibrate) -> tuple[str, ...] | None:
+    """The ``calibrate`` option (one name or a sequence of them) as a tuple of distinct radial
+    descriptor names, or None; the one reading of it (generator, validation study, selection)."""
     if calibrate is None:
         return None
     from ..geometry import descriptor_names

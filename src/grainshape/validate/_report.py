@@ -87,9 +87,10 @@ def variant_name(copula: str, marginal: str, options: dict | None = None) -> str
     for key in ("energy", "n_modes", "radius_floor"):
         if options.get(key) is not None:
             parts.append(f"{key}={options[key]:g}")
-    if options.get("calibrate"):
-        names = options["calibrate"]
-        parts.append("calibrate=" + "+".join((names,) if isinstance(names, str) else names))
+    if options.get("calibrate") is not None:
+        from ..generate._generator import calibrate_names
+
+        parts.append("calibrate=" + "+".join(calibrate_names(options["calibrate"])))
     return f"{base} [{', '.join(parts)}]" if parts else base
 
 
@@ -582,12 +583,14 @@ class _RealGrains:
         """A fitted generator; a calibrated one (``calibrate``) on the exact descriptors of the
         original grains ``rows`` (all by default) when the dataset holds them."""
         from ..generate import GrainGenerator
+        from ..generate._generator import calibrate_names
 
         reference = None
         props = getattr(self.dataset, "properties", None) or {}
-        if opts.get("calibrate") and all(k in props for k in opts["calibrate"]):
+        names = calibrate_names(opts.get("calibrate"))
+        if names and all(k in props for k in names):
             pick = slice(None) if rows is None else rows
-            reference = {k: np.asarray(props[k], dtype=float)[pick] for k in opts["calibrate"]}
+            reference = {k: np.asarray(props[k], dtype=float)[pick] for k in names}
         return GrainGenerator(copula=copula, marginal=marginal,
                               **self.options_for(opts, k_max)).fit(model or self.model,
                                                                    reference=reference)

@@ -52,8 +52,9 @@ _SEVEN = ("volume", "area", "mean_radius", "elongation", "flatness", "sphericity
 
 
 def _calibrated(options: dict) -> tuple[str, ...]:
-    cal = options.get("calibrate") or ()
-    return (cal,) if isinstance(cal, str) else tuple(cal)
+    from ..generate._generator import calibrate_names
+
+    return calibrate_names(options.get("calibrate")) or ()
 
 
 def _name(options: dict) -> str:
