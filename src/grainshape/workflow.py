@@ -466,17 +466,21 @@ def find_model_file(path: str | os.PathLike) -> Path:
     return path
 
 
-def _calibration_reference(model_path) -> dict | None:
-    """The analysed grains' exact descriptors (``radial_dataset.npz`` of the analysis folder of
-    ``model_path``), the reference of a calibrated generator; None when the folder has none
-    (the generator then calibrates on its training grains' radial meshes)."""
+def open_model_generator(model_path: str | os.PathLike, options: dict | None = None):
+    """The generator of ``model_path`` (an analysis folder, a model or a generator file) with
+    ``options``; a calibrated one (``calibrate``) is fitted on the analysed grains' exact
+    descriptors (``radial_dataset.npz`` of the analysis folder), or on its training grains'
+    radial meshes when the folder has none."""
+    from .generate import open_generator
     from .radial import RadialDataset
 
+    options = dict(options or {})
+    reference = None
     path = Path(model_path)
     dataset = (path if path.is_dir() else path.parent) / "radial_dataset.npz"
-    if not dataset.is_file():
-        return None
-    return {k: np.asarray(v) for k, v in RadialDataset.load(dataset).properties.items()}
+    if options.get("calibrate") and dataset.is_file():
+        reference = {k: np.asarray(v) for k, v in RadialDataset.load(dataset).properties.items()}
+    return open_generator(find_model_file(model_path), reference=reference, **options)
 
 
 def _skipped_model(folder: Path) -> str:
@@ -551,7 +555,7 @@ def generate(model_path: str | os.PathLike, *, count: int = _d.GENERATE["count"]
     from functools import partial
 
     from . import export
-    from .generate import open_generator, stream_blocks
+    from .generate import stream_blocks
     from .geometry import property_columns
     from .parallel import map_grains
 
@@ -569,9 +573,7 @@ def generate(model_path: str | os.PathLike, *, count: int = _d.GENERATE["count"]
     if fmt in ("yade", "lmgc90") and count > 100_000:
         raise ParameterError(f"`count` of {count} grains in one {fmt} scene is beyond what a "
                              "polyhedral DEM run takes; write fewer or use `fmt`='none'")
-    options = dict(options or {})
-    reference = _calibration_reference(model_path) if options.get("calibrate") else None
-    generator = open_generator(find_model_file(model_path), reference=reference, **options)
+    generator = open_model_generator(model_path, options)
     if fmt in ("stl", "obj", "ply"):
         # one file per grain: a radial mesh of M vertices and 2 M - 4 triangles is about 120 M
         # bytes in any of the three formats (binary STL 100 M, OBJ text up to 120 M)

@@ -302,11 +302,10 @@ def specimen(model, grading, *, output, density: float, mass: float | None = Non
     result.
     """
     from .. import export
-    from ..generate import open_generator
     from ..geometry import property_columns, radial_properties
     from ..plot import grading_figure, save_figure
     from ..radial import radial_mesh
-    from ..workflow import _calibration_reference, export_meshes, find_model_file
+    from ..workflow import export_meshes, open_model_generator
     from ._grading import grading_of
     from ._specimen import draw_specimen
 
@@ -319,9 +318,7 @@ def specimen(model, grading, *, output, density: float, mass: float | None = Non
         raise ParameterError(f"`figure_format` must be png, svg or pdf, got {figure_format!r}")
     target = grading_of(grading)
     target.check_complete()
-    options = dict(options or {})
-    reference = _calibration_reference(model) if options.get("calibrate") else None
-    generator = open_generator(find_model_file(model), reference=reference, **options)
+    generator = open_model_generator(model, options)
     sp = draw_specimen(generator, target, density=density, mass=mass, count=count, rng=seed,
                        shapes=shapes, progress=bar("sieve sizes"))
     ds = generator.model_.directions_
