@@ -79,3 +79,28 @@ def test_errors(synthetic_dataset):
         select_generator(bare)
     with pytest.raises(ParameterError, match="candidates"):
         select_generator(ds, candidates=())
+
+
+def test_oracle_is_the_yardstick_and_repeats_add_splits(rough_dataset):
+    """The oracle (training originals resampled) scores about as well as the candidate that
+    generates like the originals, and far better than the one that does not; ``repeats`` adds
+    new splits after the first one, which stays as it was."""
+    ds = rough_dataset
+    model = ShapeModel().fit(ds)
+    smooth = _with_reference(ds, model.reconstruct(model.coefficients_[:, :3], k=3))
+    one = select_generator(smooth, candidates=CANDIDATES, n_generated=150, rng=1)
+    two = select_generator(smooth, candidates=CANDIDATES, n_generated=150, repeats=2, rng=1)
+    for sel, parts in ((one, 3), (two, 6)):
+        assert len(sel.oracle["fold_scores"]) == parts
+        assert sel.oracle["score"] == pytest.approx(np.mean(sel.oracle["fold_scores"]))
+        good = next(r for r in sel.rows if r["options"] == {"n_modes": 3})
+        bad = next(r for r in sel.rows if r["options"] == {})
+        assert sel.oracle["score"] < good["score"] + 0.05 < bad["score"]
+        assert f"scores {sel.oracle['score']:.3f}" in sel.reason
+    assert "2 x 3 held-out folds" in two.reason
+    for r1, r2 in zip(one.rows, two.rows, strict=True):
+        assert r2["fold_scores"][:3] == r1["fold_scores"]
+    assert two.oracle["fold_scores"][:3] == one.oracle["fold_scores"]
+    assert one.to_dict()["oracle"] == one.oracle
+    with pytest.raises(ParameterError, match="repeats"):
+        select_generator(smooth, candidates=CANDIDATES, repeats=0)

@@ -14,7 +14,15 @@ thresholds and with all modes -- by cross-validation against the **original** gr
   calibrated on the training folds' originals only, never on the held-out ones;
 * the candidate with the lowest score is picked, and the selection says which, with its score,
   the runner-up's and the published method's. No threshold is fixed in advance: the energy
-  grid is searched on the grains given.
+  grid is searched on the grains given;
+* the yardstick is the **oracle**: a perfect generator of the training folds (``n_generated``
+  draws with replacement from the training originals' own descriptors, median of 20 draws),
+  scored the same way. No generator fitted on the training folds can be expected to do better;
+  a candidate at the oracle's score is as close to the held-out grains as the training grains
+  themselves are;
+* ``repeats`` repeats the whole cross-validation on new random splits (the scores are then
+  means over ``repeats * folds`` held-out parts): with some hundred grains one 3-fold split
+  cannot separate candidates closer than a few hundredths of D.
 
 Angularity is scored too when the reference has it (``dataset.properties["angularity"]``
 or ``reference=``), and only for the ``top`` best candidates of the other descriptors (it
@@ -46,8 +54,11 @@ AUTO_CANDIDATES: tuple[dict, ...] = (
     *({"normalize": "mean_radius", "transform": "log", "energy": e} for e in _ENERGIES),
     # descriptor calibration on the training originals (grainshape.generate._calibration)
     {"calibrate": CALIBRATED},
+    {"normalize": "mean_radius", "transform": "log", "calibrate": CALIBRATED},
     {"normalize": "mean_radius", "transform": "log", "energy": 0.99, "calibrate": CALIBRATED},
 )
+#: Draws of the oracle per held-out part (the median of their worst D is its score).
+_ORACLE_DRAWS = 20
 _SEVEN = ("volume", "area", "mean_radius", "elongation", "flatness", "sphericity", "convexity")
 
 
@@ -81,6 +92,10 @@ class Selection:
         The descriptors scored.
     reason : str
         One sentence: what was picked and why.
+    oracle : dict
+        The yardstick, scored the same way on the same held-out parts: ``score`` and
+        ``fold_scores`` of a perfect generator of the training grains (their own descriptors
+        resampled); no candidate can be expected to score lower, up to the draws' noise.
     """
 
     options: dict
@@ -88,10 +103,12 @@ class Selection:
     rows: tuple = field(default_factory=tuple)
     descriptors: tuple = ()
     reason: str = ""
+    oracle: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
         return {"options": dict(self.options), "name": self.name, "rows": list(self.rows),
-                "descriptors": list(self.descriptors), "reason": self.reason}
+                "descriptors": list(self.descriptors), "reason": self.reason,
+                "oracle": dict(self.oracle)}
 
 
 def _measure(radii, directions, names: Sequence[str], with_angularity: bool) -> dict:
@@ -107,7 +124,7 @@ def _measure(radii, directions, names: Sequence[str], with_angularity: bool) -> 
 
 def select_generator(dataset, *, candidates: Sequence[dict] = AUTO_CANDIDATES, folds: int = 3,
                      n_generated: int = 300, reference: dict | None = None, top: int = 3,
-                     rng=0) -> Selection:
+                     repeats: int = 1, rng=0) -> Selection:
     """Pick generator options by held-out validation against the original grains.
 
     Parameters
@@ -126,8 +143,11 @@ def select_generator(dataset, *, candidates: Sequence[dict] = AUTO_CANDIDATES, f
         ``"angularity"`` entry makes angularity part of the score of the ``top`` candidates.
     top : int
         Candidates re-scored with angularity.
+    repeats : int
+        Cross-validations on independent random splits; the scores are means over all
+        ``repeats * folds`` held-out parts.
     rng : int or Generator
-        Seeds the split and every generated set.
+        Seeds the splits, every generated set and the oracle's draws.
 
     Returns
     -------
@@ -139,6 +159,7 @@ def select_generator(dataset, *, candidates: Sequence[dict] = AUTO_CANDIDATES, f
     folds = check_int(folds, "folds", low=2)
     n_generated = check_int(n_generated, "n_generated", low=10)
     top = check_int(top, "top", low=1)
+    repeats = check_int(repeats, "repeats", low=1)
     candidates = [dict(c) for c in candidates]
     if not candidates:
         raise ParameterError("`candidates` must hold at least one set of options, got none")
@@ -157,8 +178,18 @@ def select_generator(dataset, *, candidates: Sequence[dict] = AUTO_CANDIDATES, f
     candidates = [c for c in candidates if all(k in names for k in _calibrated(c))]
     with_ang = "angularity" in ref and len(ref["angularity"]) == n
     g = np.random.default_rng(rng)
-    part = np.array_split(g.permutation(n), folds)
-    seeds = g.integers(0, 2**32, size=(len(candidates), folds))
+    # held-out parts: (test, train) index pairs, ``folds`` per repeat
+    parts = []
+    for r in range(repeats):
+        part = np.array_split(g.permutation(n), folds)
+        parts += [(np.sort(part[f]),
+                   np.sort(np.concatenate([part[j] for j in range(folds) if j != f])))
+                  for f in range(folds)]
+        if r == 0:   # the first repeat's seeds come where a single split always had them
+            seeds = g.integers(0, 2**32, size=(len(candidates), folds))
+    if repeats > 1:
+        seeds = np.hstack([seeds, g.integers(0, 2**32, size=(len(candidates),
+                                                               (repeats - 1) * folds))])
     from scipy.stats import ks_2samp
 
     def fit(train, opts):
@@ -176,9 +207,7 @@ def select_generator(dataset, *, candidates: Sequence[dict] = AUTO_CANDIDATES, f
 
     def score(ci: int, opts: dict, angular: bool):
         per_fold, worst, k = [], [], None
-        for f in range(folds):
-            test = np.sort(part[f])
-            train = np.sort(np.concatenate([part[j] for j in range(folds) if j != f]))
+        for f, (test, train) in enumerate(parts):
             gen = fit(train, opts)
             k = int(getattr(gen, "n_modes_", None) or gen.n_modes)
             sample = gen.sample(n_generated, int(seeds[ci, f]))
@@ -189,6 +218,21 @@ def select_generator(dataset, *, candidates: Sequence[dict] = AUTO_CANDIDATES, f
             per_fold.append(float(ds[d_worst]))
             worst.append(d_worst)
         return float(np.mean(per_fold)), max(set(worst), key=worst.count), per_fold, k
+
+    def oracle(angular: bool) -> list[float]:
+        """Worst D of the training originals resampled, per held-out part."""
+        names_ = names + (("angularity",) if angular else ())
+        og = np.random.default_rng(seeds[0, 0] ^ 0x5EED)
+        per_fold = []
+        for test, train in parts:
+            draws = []
+            for _ in range(_ORACLE_DRAWS):
+                pick = og.choice(train, n_generated)
+                draws.append(max(ks_2samp(ref[d][test][np.isfinite(ref[d][test])],
+                                          ref[d][pick][np.isfinite(ref[d][pick])]).statistic
+                                 for d in names_))
+            per_fold.append(float(np.median(draws)))
+        return per_fold
 
     rows = []
     for ci, opts in enumerate(candidates):
@@ -209,7 +253,11 @@ def select_generator(dataset, *, candidates: Sequence[dict] = AUTO_CANDIDATES, f
     best = rows[ranked[0]]
     runner = rows[ranked[1]] if len(ranked) > 1 else None
     paper = next((r for r in rows if not r["options"]), None)
-    reason = (f"picked '{best['name']}' ({best['n_modes']} modes): over {folds} held-out folds "
+    oracle_folds = oracle(with_ang)
+    oracle_score = float(np.mean(oracle_folds))
+    held = (f"{folds} held-out folds" if repeats == 1
+            else f"{repeats} x {folds} held-out folds")
+    reason = (f"picked '{best['name']}' ({best['n_modes']} modes): over {held} "
               f"of the {n} grains, the worst of the {len(described)} descriptors "
               f"({', '.join(described)}) differs from the held-out originals by a KS D of "
               f"{best['score']:.3f} on average (mostly {best['worst']})")
@@ -217,5 +265,8 @@ def select_generator(dataset, *, candidates: Sequence[dict] = AUTO_CANDIDATES, f
         reason += f", against {runner['score']:.3f} for '{runner['name']}'"
     if paper is not None and paper is not best and paper is not runner:
         reason += f" and {paper['score']:.3f} for the published method"
+    reason += (f"; a perfect generator of the training grains (their own descriptors "
+               f"resampled) scores {oracle_score:.3f}")
     return Selection(options=dict(best["options"]), name=best["name"], rows=tuple(rows),
-                     descriptors=described, reason=reason + ".")
+                     descriptors=described, reason=reason + ".",
+                     oracle={"score": oracle_score, "fold_scores": oracle_folds})
