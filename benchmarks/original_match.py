@@ -197,13 +197,17 @@ def split(n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
     return np.sort(perm[n_test:]), np.sort(perm[:n_test])
 
 
+def heldout_name(split_seed: int) -> str:
+    """The set name of the held-out check on split ``split_seed`` (0: the goal table's own)."""
+    return "held-out" if split_seed == 0 else f"held-out s{split_seed}"
+
+
 def goal(cache: Cache, m: int, path: str, options: dict, sizes, n_angularity: int,
-         heldout: int) -> dict:
+         heldout: int, split_seeds=(0,)) -> dict:
     orig = original_table(cache)
     ds = dataset(cache, m, path)
     real_radial = cache.get(f"real radial {m} {path}",
                             lambda: measure(np.asarray(ds.radii), ds.directions, None))
-    train, test = split(len(ds.radii))
     result = {"originals_median": {k: float(np.median(v)) for k, v in orig.items()}, "sets": {}}
     for i, n in enumerate(sizes):
         t0 = time.perf_counter()
@@ -211,13 +215,14 @@ def goal(cache: Cache, m: int, path: str, options: dict, sizes, n_angularity: in
         result["sets"][str(n)] = {"n_modes": k, "vs_original": ks(orig, table),
                                   "vs_radial": ks(real_radial, table),
                                   "seconds": time.perf_counter() - t0}
-    if heldout:
+    for split_seed in split_seeds if heldout else ():
+        train, test = split(len(ds.radii), split_seed)
         table, k = generated_table(cache, m, path, options, heldout, 99, n_angularity,
                                    train=train)
         test_orig = {key: np.asarray(v)[test] for key, v in orig.items()}
         test_rad = {key: np.asarray(v)[test] for key, v in real_radial.items()}
         train_orig = {key: np.asarray(v)[train] for key, v in orig.items()}
-        result["sets"]["held-out"] = {"n_modes": k, "vs_original": ks(test_orig, table),
+        result["sets"][heldout_name(split_seed)] = {"n_modes": k, "vs_original": ks(test_orig, table),
                                       "vs_radial": ks(test_rad, table),
                                       "reference": ks(test_orig, train_orig),
                                       "oracle": oracle(train_orig, test_orig, heldout)}
@@ -254,12 +259,17 @@ def oracle_splits(cache: Cache, splits: int, n: int = 1000) -> None:
           "KS p per split seed:")
     print("| split | " + " | ".join(k[:5] for k in EIGHT) + " | min |")
     print("|" + "---|" * (len(EIGHT) + 2))
+    attainable = []
     for seed in range(splits):
         train, test = split(total, seed)
         o = oracle({k: np.asarray(v)[train] for k, v in orig.items()},
                    {k: np.asarray(v)[test] for k, v in orig.items()}, n)
         print(f"| {seed} | " + " | ".join(_fmt_p(o[k]) for k in EIGHT)
               + f" | {_fmt_p(min(o.values()))} |")
+        if min(o.values()) >= 0.05:
+            attainable.append(seed)
+    print(f"the oracle passes all eight on {len(attainable)} of {splits} splits: "
+          f"{', '.join(map(str, attainable)) or 'none'} (--split-seeds runs the generator there)")
 
 
 def _fmt_p(p: float) -> str:
@@ -291,13 +301,23 @@ def print_goal(result: dict, label: str, n_angularity: int) -> None:
         print("| " + " | ".join(r) + " |")
     ks_ = ", ".join(f"{s}: {sets[s]['n_modes']}" for s in names)
     print(f"modes generated: {ks_}")
-    if "held-out" in sets:
-        ref = sets["held-out"]["reference"]
-        print("reference, real 88 vs real 44 originals: min p "
+    held = [s for s in names if "oracle" in sets[s]]
+    for s in held:
+        ref = sets[s]["reference"]
+        print(f"{s}: reference, real 88 vs real 44 originals: min p "
               f"{min(v[1] for v in ref.values()):.2f}, mean D {np.mean([v[0] for v in ref.values()]):.3f}")
-        orc = sets["held-out"]["oracle"]
-        print("oracle, the training originals resampled (a perfect generator of the 88), "
+        orc = sets[s]["oracle"]
+        print(f"{s}: oracle, the training originals resampled (a perfect generator of the 88), "
               "held-out p: " + ", ".join(f"{k} {_fmt_p(orc[k])}" for k in EIGHT))
+    if len(held) > 1:
+        passed = [s for s in held if min(v[1] for v in sets[s]["vs_original"].values()) >= 0.05]
+        attainable = [s for s in held if min(sets[s]["oracle"].values()) >= 0.05]
+        beyond = [f"{s}: {k}" for s in held for k in EIGHT
+                  if sets[s]["vs_original"][k][1] < 0.05 <= sets[s]["oracle"][k]]
+        print(f"held-out splits: generated grains pass all eight on {len(passed)} of "
+              f"{len(held)} ({', '.join(passed) or 'none'}), the oracle on {len(attainable)} "
+              f"({', '.join(attainable) or 'none'}); short where the oracle passes: "
+              + ("; ".join(beyond) or "nowhere"))
     fails = []
     for s in names:
         for k in EIGHT:
@@ -404,6 +424,8 @@ def main(argv=None) -> int:
     p.add_argument("--sizes", default="1000,10000", help="generated set sizes (seeds 1, 2...); "
                    "'' for the held-out set only")
     p.add_argument("--heldout", type=int, default=1000)
+    p.add_argument("--split-seeds", default="0", help="held-out splits (comma-separated seeds; "
+                   "0 is the goal table's, each other adds a column 'held-out sN')")
     p.add_argument("--angularity-subset", type=int, default=2000)
     p.add_argument("--routes", action="store_true", help="print the route table")
     p.add_argument("--oracle-splits", type=int, metavar="N", help="print the held-out oracle "
@@ -434,7 +456,7 @@ def main(argv=None) -> int:
         return 0
     sizes = tuple(int(s) for s in args.sizes.split(",") if s)
     result = goal(cache, args.directions, args.path, options, sizes, args.angularity_subset,
-                  args.heldout)
+                  args.heldout, tuple(int(s) for s in args.split_seeds.split(",") if s))
     label = (f"{args.directions} directions, {args.path} path, options "
              f"{options or 'none (the published method)'}")
     print_goal(result, label, args.angularity_subset)
