@@ -4,8 +4,9 @@ Every third embedded stone (44) becomes a seeded messy point-cloud scan (``simul
 0.5 % noise, 1 % stray points, a floor, the bottom 3 % unseen, 15 holes, 3 debris clusters, no
 normals), and one corrupt file is put beside them. ``grainshape analyze`` reads them (robust
 surface fit; files it refuses are reported and the rest go on), then ``grainshape generate``
-draws ``--count`` grains with the published method and with ``--calibrate
-convexity,sphericity``. Both are compared (KS p, medians) with the **exact descriptors of the
+draws ``--count`` grains with the published method (``--preset paper``), the published method
+with ``--calibrate convexity,sphericity``, and the default (``--preset calibrated``: size/shape
+separation, log radii, the same calibration). All are compared (KS p, medians) with the **exact descriptors of the
 analysed scans** (``radial_dataset.npz``), the reference the calibration is fitted on.
 
     nice .venv/bin/python benchmarks/calibration_messy.py            # about 2 minutes
@@ -61,10 +62,11 @@ def main(argv=None) -> int:
         print(f"{len(ds.radii)} grains analysed")
         print("| generator | " + " | ".join(SEVEN) + " | seconds |")
         print("|" + "---|" * (len(SEVEN) + 2))
-        for label, extra in (("published method", []),
-                             ("--calibrate convexity,sphericity",
-                              ["--calibrate", "convexity,sphericity"])):
-            out = root / label.replace(" ", "_").replace(",", "_")
+        for label, extra in (("published method (--preset paper)", ["--preset", "paper"]),
+                             ("--preset paper --calibrate convexity,sphericity",
+                              ["--preset", "paper", "--calibrate", "convexity,sphericity"]),
+                             ("the default (--preset calibrated)", [])):
+            out = root / "".join(c if c.isalnum() else "_" for c in label)
             t0 = time.perf_counter()
             subprocess.run([exe, "generate", str(root / "A"), "--count", str(args.count),
                             "--seed", "1", "--format", "none", "--output", str(out), "-q",
@@ -79,8 +81,8 @@ def main(argv=None) -> int:
                 pv = ks_2samp(real[np.isfinite(real)], g).pvalue
                 cells.append(f"{pv:.2g} ({np.median(g):.4g} / {np.median(real):.4g})")
             print(f"| {label} | " + " | ".join(cells) + f" | {seconds:.0f} |")
-            if extra:
-                gen = GrainGenerator.load(out / "generator.npz")
+            gen = GrainGenerator.load(out / "generator.npz")
+            if gen.calibration_ is not None:
                 print(f"acceptance of the calibration: {gen.calibration_.acceptance:.3f}")
         print("cells: KS p (median generated / median of the analysed scans)")
     return 0

@@ -7,18 +7,20 @@ descriptors per size class, clump errors. Prints the tables of docs/dem.md.
 
 ``--taus N`` prints the Kendall tau of each shape descriptor with the sieve size, the mean
 radius and the equivalent diameter, for the 132 stones' radial meshes and for ``sample(N, 0)``
-of the default and the recommended generator (why the conditional draw conditions on the sieve
+of the published method's (``--preset paper``) and the recommended generator (why the conditional draw conditions on the sieve
 size, not on ``log R_m``).
 
 ``--per-class`` prints only the shape-per-size-class table: per class of the grading, the
 real stones of the same relative size class (``relative_size`` / ``relative_classes``, the
 mapping of the conditional draw) against specimens drawn with ``shapes="conditional"`` and
-``shapes="independent"``, for the default (paper) generator and ``--preset recommended``.
+``shapes="independent"``, for the published method's generator (``--preset paper``) and
+``--preset recommended``.
 
 Real grains: the 132 embedded stones (54-162 mm in sieve size), scaled by 0.4 for the indices
 so that they are ballast-sized like the specimen (shape unchanged, the indices' size limits
-then apply to them as to the specimen). Generated: specimens of the default generator fitted on
-the stones, to the 22.4/63 grading below.
+then apply to them as to the specimen). Generated: specimens of the published method's generator
+(``--preset paper``; the command line's default was this generator when docs/dem.md was measured)
+fitted on the stones, to the 22.4/63 grading below.
 """
 
 import argparse
@@ -70,7 +72,7 @@ def per_class(analysis, *, mass: float, seed: int) -> None:
     print("real stones per class: " + ", ".join(f"{labels[k]} mm: "
                                                  f"{np.count_nonzero(real_class == k)}"
                                                  for k in keys))
-    for gen_name, options in (("default (paper)", {}), ("recommended", RECOMMENDED_OPTIONS)):
+    for gen_name, options in (("paper (--preset paper)", {}), ("recommended", RECOMMENDED_OPTIONS)):
         gen = GrainGenerator(**options).fit(analysis.model)
         spec = {}
         for shapes in ("conditional", "independent"):
@@ -108,7 +110,7 @@ def taus(analysis, n: int) -> None:
     sets = [("132 stones", radial_properties(ds.radii, ds.directions,
                                              descriptors=("all", "sieve_size"),
                                              unit=ds.unit).table())]
-    for name, options in (("default", {}), ("recommended", RECOMMENDED_OPTIONS)):
+    for name, options in (("paper", {}), ("recommended", RECOMMENDED_OPTIONS)):
         gen = GrainGenerator(**options).fit(analysis.model)
         g = gen.sample(n, 0)
         sets.append((f"{name} generator, {n}", radial_properties(

@@ -160,10 +160,10 @@ def test_config_records_every_effective_option(study, tmp_path, monkeypatch):
     text = (out / "grainshape-config.toml").read_text()
     used = tomllib.loads(text)["generate"]
     assert used == {"model": str(study), "count": 5, "seed": 0, "copula": "gaussian",
-                    "marginal": "exact", "normalize": "none", "transform": "linear",
+                    "marginal": "exact", "normalize": "mean_radius", "transform": "log",
+                    "calibrate": ["convexity", "sphericity"], "preset": "calibrated",
                     "format": "none", "convex": False, "properties": "all", "jobs": 1}
-    assert ("not set (their defaults): calibrate, energy, max-vertices, modes, preset, "
-            "scheduler") in text
+    assert "not set (their defaults): energy, max-vertices, modes, scheduler" in text
     # the defaults change: the recorded file still gives the same grains, the bare command not
     monkeypatch.setitem(_defaults.GENERATE, "seed", 8)
     monkeypatch.setitem(_defaults.GENERATOR, "copula", "independent")
@@ -289,6 +289,67 @@ def test_analyze_point_clouds(tmp_path, capsys):
         # the surface through the measured points loses little volume against the scanned mesh
         v_mesh = float(mass_properties(exact[r["name"]]).volume[0])
         assert float(r["volume"]) == pytest.approx(v_mesh, rel=0.05)
+
+
+def test_default_preset_is_calibrated_and_paper_is_the_published_method(study, tmp_path):
+    """No --preset: size/shape separation, log radii, all modes, calibrated on the scans;
+    --preset paper: the method as published; --calibrate none switches the calibration off."""
+    from grainshape.generate import GrainGenerator
+
+    runs = {"default": [], "paper": ["--preset", "paper"], "uncalibrated": ["--calibrate", "none"]}
+    gens = {}
+    for name, extra in runs.items():
+        out = tmp_path / name
+        assert main(["generate", str(study), "--count", "10", "--format", "none",
+                     "--output", str(out), "-q", *extra]) == 0
+        gens[name] = GrainGenerator.load(out / "generator.npz")
+        used = tomllib.loads((out / "grainshape-config.toml").read_text())["generate"]
+        assert used["preset"] == ("paper" if name == "paper" else "calibrated")
+    default, paper, uncalibrated = gens["default"], gens["paper"], gens["uncalibrated"]
+    assert (default.normalize, default.transform, default.calibrate) == (
+        "mean_radius", "log", ("convexity", "sphericity"))
+    assert default.energy is None and default.n_modes_ == paper.n_modes_   # all modes
+    assert paper.is_paper_method and paper.calibrate is None
+    assert (uncalibrated.normalize, uncalibrated.transform, uncalibrated.calibrate) == (
+        "mean_radius", "log", None)
+
+
+def test_default_preset_on_a_saved_generator_and_on_too_few_grains(study, scans, tmp_path,
+                                                                     capsys):
+    """A saved generator keeps its settings: the preset's options do not apply, explicit ones
+    are refused. Three grains cannot support the calibration (a 2-D density): the default preset
+    generates without it and says so; an explicit --calibrate is refused."""
+    from grainshape.generate import GrainGenerator
+
+    first = tmp_path / "first"
+    assert main(["generate", str(study), "--count", "5", "--preset", "paper", "--format",
+                 "none", "--output", str(first), "-q"]) == 0
+    again = tmp_path / "again"
+    assert main(["generate", str(first / "generator.npz"), "--count", "5", "--format", "none",
+                 "--output", str(again), "-q"]) == 0
+    assert _csv(again / "properties.csv") == _csv(first / "properties.csv")
+    code = main(["generate", str(first / "generator.npz"), "--count", "5", "--transform", "log",
+                 "--format", "none", "--output", str(tmp_path / "refused"), "-q"])
+    assert code == 2 and not (tmp_path / "refused").exists()
+    assert "saved generator" in capsys.readouterr().err
+
+    few = tmp_path / "few"
+    (few / "scans").mkdir(parents=True)
+    for path in sorted(scans.glob("*.obj"))[:3]:
+        (few / "scans" / path.name).write_bytes(path.read_bytes())
+    assert main(["analyze", str(few / "scans"), "--output", str(few / "A"), "--directions",
+                 "100", "-q"]) == 0
+    capsys.readouterr()
+    assert main(["generate", str(few / "A"), "--count", "5", "--format", "none",
+                 "--output", str(few / "g"), "-q"]) == 0
+    err = capsys.readouterr().err
+    assert "3 grains, the calibration of the preset 'calibrated' needs at least 4" in err
+    gen = GrainGenerator.load(few / "g" / "generator.npz")
+    assert (gen.normalize, gen.transform, gen.calibrate) == ("mean_radius", "log", None)
+    code = main(["generate", str(few / "A"), "--count", "5", "--calibrate", "convexity,sphericity",
+                 "--format", "none", "--output", str(few / "explicit"), "-q"])
+    assert code == 2 and not (few / "explicit").exists()
+    assert "needs more than 3 reference grains" in capsys.readouterr().err
 
 
 def test_generate_recommended_preset_and_explicit_options(study, tmp_path):

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 __all__ = ["ANALYZE", "SCAN", "GENERATE", "GENERATOR", "VALIDATE", "EXPORT", "REPORT", "SIEVE",
            "SPECIMEN", "DEMO",
-           "RECOMMENDED_OPTIONS"]
+           "PRESETS", "CALIBRATED_OPTIONS", "RECOMMENDED_OPTIONS"]
 
 #: grainshape analyze / workflow.analyze (and load_grains: scale, unit)
 ANALYZE = {"directions": 500, "path": "two-stage", "centered": True, "seed": 0, "jobs": 1,
@@ -22,9 +22,10 @@ ANALYZE = {"directions": 500, "path": "two-stage", "centered": True, "seed": 0, 
 #: surface rule, the largest share of a mesh's surface that hole filling may add (docs/scans.md),
 #: the floor / turntable removal of point clouds
 SCAN = {"surface": "auto", "max_hole": 0.10, "floor": "auto"}
-#: grainshape generate / workflow.generate
-GENERATE = {"count": 1000, "seed": 0, "fmt": "stl", "properties": "all", "jobs": 1}
-#: GrainGenerator options: the published method (Gaussian copula, exact marginals, all modes,
+#: grainshape generate / workflow.generate (preset: of the command line only, below)
+GENERATE = {"count": 1000, "seed": 0, "fmt": "stl", "properties": "all", "jobs": 1,
+            "preset": "calibrated"}
+#: GrainGenerator options (the class's own defaults, and ``--preset paper``): the published method (Gaussian copula, exact marginals, all modes,
 #: linear radii); None = not set (all modes, no energy threshold, no size/shape separation,
 #: the default radius floor)
 GENERATOR = {"copula": "gaussian", "marginal": "exact", "n_modes": None, "energy": None,
@@ -34,6 +35,18 @@ GENERATOR = {"copula": "gaussian", "marginal": "exact", "n_modes": None, "energy
 #: and an energy threshold match sphericity and convexity of the real grains' radial meshes
 #: (not of the original scans: docs/generator.md, goal table).
 RECOMMENDED_OPTIONS = {"normalize": "mean_radius", "transform": "log", "energy": 0.975}
+#: The command line's default generator (``--preset calibrated``: what ``grainshape generate``,
+#: ``specimen`` and ``demo`` do without ``--preset``): size/shape separation, log radii, all
+#: modes, and the descriptor calibration of convexity and sphericity on the analysed scans'
+#: exact descriptors. It is the candidate that validated best against held-out original stones,
+#: at the level of a perfect copy of the training stones, with no threshold fitted on them
+#: (docs/generator.md, "The default").
+CALIBRATED_OPTIONS = {"normalize": "mean_radius", "transform": "log",
+                      "calibrate": ("convexity", "sphericity")}
+#: ``--preset`` of the command line: the generator options each one sets ("paper": none, the
+#: class's defaults; "auto": chosen by held-out validation on the user's grains).
+PRESETS = {"calibrated": CALIBRATED_OPTIONS, "paper": {}, "recommended": RECOMMENDED_OPTIONS,
+           "auto": {}}
 #: grainshape validate / workflow.validate (sizes: grainshape.validate.DEFAULT_SIZES)
 VALIDATE = {"seed": 0, "sizes": (300, 500, 800, 1000, 2000, 10000), "angularity": 0}
 #: grainshape export / workflow.export_meshes
@@ -46,7 +59,8 @@ SIEVE = {"figure_format": "png"}
 #: grainshape specimen / grainshape.specimen.specimen (count None: --mass is given instead;
 #: target_error: the clumps' volume and inertia error target)
 SPECIMEN = {"count": None, "seed": 0, "fmt": "stl", "figure_format": "png", "target_error": 0.05,
-            "shapes": "conditional"}
+            "shapes": "conditional", "preset": "calibrated"}
 #: grainshape demo / workflow.demo
 DEMO = {"directions": 500, "path": "two-stage", "centered": True, "count": 10_000, "seed": 0,
-        "fmt": "none", "jobs": 1, "figure_format": "png", "angularity": 0, "dem": 200}
+        "fmt": "none", "jobs": 1, "figure_format": "png", "angularity": 0, "dem": 200,
+        "preset": "calibrated"}

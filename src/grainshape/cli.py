@@ -205,30 +205,37 @@ def _add_generate_options(p: argparse.ArgumentParser, d: dict) -> None:
          help="use the first K modes")
     _opt(p, g, "--energy", type=float, metavar="E", value=gd["energy"], shown="none",
          help="use the fewest modes that capture the energy fraction E (e.g. 0.975)")
+    cal = _D.CALIBRATED_OPTIONS
+    by_preset = f"; the default preset '{d['preset']}' sets "
     _opt(p, g, "--normalize", choices=("none", "mean_radius"),
          value="none" if gd["normalize"] is None else gd["normalize"],
-         shown=f"{gd['normalize'] or 'none'}, the method",
+         shown=f"{gd['normalize'] or 'none'}, the method{by_preset}{cal['normalize']}",
          help="'mean_radius': model the shape r/Rm and the size log Rm separately, tied in the "
               "copula")
     _opt(p, g, "--transform", choices=("linear", "log"), value=gd["transform"],
-         shown=f"{gd['transform']}, the method",
+         shown=f"{gd['transform']}, the method{by_preset}{cal['transform']}",
          help="'log': POD of log r, so radii stay positive")
-    _opt(p, g, "--calibrate", metavar="NAMES", value=gd["calibrate"], shown="none",
+    _opt(p, g, "--calibrate", metavar="NAMES", value=gd["calibrate"],
+         shown=f"none, the method{by_preset}{','.join(cal['calibrate'])}",
          help="descriptor calibration, e.g. 'convexity,sphericity': keep candidates with the "
               "probability that brings these descriptors to the analysed grains' (the exact "
-              "descriptors of the scans in the analysis folder; docs/generator.md)")
+              "descriptors of the scans in the analysis folder; docs/generator.md); 'none': "
+              "no calibration")
     rec = _D.RECOMMENDED_OPTIONS
-    g.add_argument("--preset", choices=("paper", "recommended", "auto"),
-                   help="'paper': the method as published (all modes, linear radii: the default); "
-                        "'auto': choose the transform, the size/shape separation and the number "
-                        "of modes by held-out validation against the original grains of the "
-                        "analysis folder (3 folds; prints what it picked and why; "
-                        "docs/generator.md); "
-                        f"'recommended': --normalize {rec['normalize']} --transform "
-                        f"{rec['transform']} --energy {rec['energy']}, which matches sphericity "
-                        "and convexity of the real grains' radial meshes, not of the original "
-                        "scans (docs/generator.md, goal table); options given "
-                        "explicitly win over the preset")
+    _opt(p, g, "--preset", choices=tuple(_D.PRESETS), value=d["preset"],
+         help="'calibrated': --normalize mean_radius --transform log --calibrate "
+              "convexity,sphericity with all modes, the generator that validated best against "
+              "held-out original stones, as close to them as a perfect copy of the training "
+              "stones (docs/generator.md, 'The default'); "
+              "'paper': the method as published (all modes, linear radii, no calibration); "
+              "'auto': choose the transform, the size/shape separation, the number "
+              "of modes and the calibration by held-out validation against the original grains "
+              "of the analysis folder (3 folds; prints what it picked and why); "
+              f"'recommended': --normalize {rec['normalize']} --transform "
+              f"{rec['transform']} --energy {rec['energy']}, which matches sphericity "
+              "and convexity of the real grains' radial meshes, not of the original "
+              "scans (docs/generator.md, goal table); options given "
+              "explicitly win over the preset")
 
 
 def _add_export_options(p: argparse.ArgumentParser, *, default: str,
@@ -557,7 +564,8 @@ _GENERATOR_ARGS = {"copula": "copula", "marginal": "marginal", "modes": "n_modes
 
 def _resolve_options(args: argparse.Namespace, command: str) -> argparse.Namespace:
     """Every option's effective value: the command line, else ``--config``, else the preset
-    (``--preset recommended``), else the default of :mod:`grainshape._defaults`."""
+    (``--preset``, default ``calibrated``: :data:`grainshape._defaults.PRESETS`), else the
+    default of :mod:`grainshape._defaults`."""
     defaults = getattr(args, "_defaults", None) or {}
     if getattr(args, "config", None):
         from ._config import read_config
@@ -569,14 +577,16 @@ def _resolve_options(args: argparse.Namespace, command: str) -> argparse.Namespa
                 raise _UsageError(f"grainshape {command}: unknown option {key!r} in {args.config}")
             if known[key] in (None, False, []):
                 setattr(args, key, value)
-    if getattr(args, "preset", None) == "recommended":
-        preset = {arg: _D.RECOMMENDED_OPTIONS[name] for arg, name in _GENERATOR_ARGS.items()
-                  if name in _D.RECOMMENDED_OPTIONS}
+    if hasattr(args, "preset") and args.preset is None:
+        args.preset = defaults.get("preset")
+    if getattr(args, "preset", None) in _D.PRESETS:
+        table = _D.PRESETS[args.preset]
+        preset = {arg: table[name] for arg, name in _GENERATOR_ARGS.items() if name in table}
         if args.modes is not None:
             preset.pop("energy", None)  # --modes replaces the preset's energy threshold
-        for key, value in preset.items():
-            if getattr(args, key) is None:
-                setattr(args, key, value)
+        args._preset_keys = tuple(k for k in preset if getattr(args, k) is None)
+        for key in args._preset_keys:
+            setattr(args, key, preset[key])
     for key, value in defaults.items():
         if getattr(args, key, None) is None:
             setattr(args, key, value)
@@ -826,7 +836,7 @@ def _cmd_analyze(args, console: Console, out) -> int:
 def _cmd_generate(args, console: Console, out) -> int:
     from . import workflow
 
-    options = _generator_options(args)
+    options = _run_generator_options(args, console)
     if getattr(args, "preset", None) == "auto":
         options = _auto_options(args, console)
     result = workflow.generate(args.model, count=args.count, seed=args.seed,
@@ -871,9 +881,33 @@ def _auto_options(args, console: Console) -> dict:
     console.info(selection.reason)
     rows = sorted(selection.rows, key=lambda r: r["score"])
     console.table(("candidate", "modes", f"worst held-out KS D (mean of {folds} folds)", "mostly"),
-                  [(r["name"], r["n_modes"], f"{r['score']:.3f}", r["worst"]) for r in rows],
+                  [(r["name"], r["n_modes"], f"{r['score']:.3f}", r["worst"]) for r in rows]
+                  + [("oracle: the training grains resampled (the yardstick)", "",
+                      f"{selection.oracle['score']:.3f}", "")],
                   title="\n--preset auto: candidates")
     return dict(selection.options)
+
+
+def _run_generator_options(args, console: Console) -> dict:
+    """The generator options of ``generate`` and ``specimen``: :func:`_generator_options`, but
+    for a saved generator file only those given explicitly (the preset's do not apply: its
+    settings are fixed), and without the preset's calibration, with a warning, when the model
+    has too few grains for it (an explicit ``--calibrate`` is refused there instead)."""
+    from . import workflow
+    from ._files import archive_kind
+
+    options = _generator_options(args)
+    from_preset = {_GENERATOR_ARGS[k] for k in getattr(args, "_preset_keys", ())}
+    path = workflow.find_model_file(args.model)
+    if archive_kind(path, what="grain generator or shape model") == "grain-generator":
+        return {k: v for k, v in options.items() if k not in from_preset}
+    if "calibrate" in from_preset and options.get("calibrate"):
+        n, needed = workflow.model_grains(path), len(options["calibrate"]) + 2
+        if n < needed:
+            console.warn(f"{path}: {n} grains, the calibration of the preset "
+                         f"'{args.preset}' needs at least {needed}: generated without it")
+            options.pop("calibrate")
+    return options
 
 
 def _generator_options(args) -> dict:
@@ -884,8 +918,11 @@ def _generator_options(args) -> dict:
     if options["normalize"] == "none":
         options["normalize"] = None
     if isinstance(options["calibrate"], str):
-        options["calibrate"] = tuple(n.strip() for n in options["calibrate"].split(",")
-                                     if n.strip())
+        options["calibrate"] = (None if options["calibrate"].strip() == "none" else
+                                tuple(n.strip() for n in options["calibrate"].split(",")
+                                      if n.strip()))
+    elif options["calibrate"] is not None:   # a list, from --config
+        options["calibrate"] = tuple(options["calibrate"])
     return {k: v for k, v in options.items() if v != _D.GENERATOR[k]}
 
 
@@ -985,7 +1022,8 @@ def _cmd_specimen(args, console: Console, out) -> int:
                                ("target_error", args.clump_error)) if v is not None}
     run = specimen(args.model, args.grading, output=args.output, density=args.density,
                    mass=args.mass, count=args.count, fmt=args.format, seed=args.seed,
-                   options=_generator_options(args), max_vertices=args.max_vertices,
+                   options=_run_generator_options(args, console),
+                   max_vertices=args.max_vertices,
                    clump_options=clump, figure_format=args.figure_format,
                    shapes=args.shapes, progress=console.progress, transactional=False)
     _write_config(args.output, "specimen", args)

@@ -483,6 +483,27 @@ def open_model_generator(model_path: str | os.PathLike, options: dict | None = N
     return open_generator(find_model_file(model_path), reference=reference, **options)
 
 
+def model_grains(path: str | os.PathLike) -> int:
+    """The number of grains a shape-model file was fitted on."""
+    from .pod import ShapeModel
+
+    return int(ShapeModel.load(path).coefficients_.shape[0])
+
+
+def default_generator(model, dataset=None):
+    """The command line's default generator (``--preset calibrated``,
+    :data:`grainshape.generate.CALIBRATED_OPTIONS`) fitted on ``model``, calibrated on the exact
+    descriptors of ``dataset.properties`` (the analysed scans) when it has them, else on the
+    training grains' radial meshes."""
+    from .generate import CALIBRATED_OPTIONS, GrainGenerator
+
+    props = dict(getattr(dataset, "properties", None) or {})
+    names = CALIBRATED_OPTIONS["calibrate"]
+    reference = ({k: np.asarray(props[k], dtype=float) for k in names}
+                 if all(k in props for k in names) else None)
+    return GrainGenerator(**CALIBRATED_OPTIONS).fit(model, reference=reference)
+
+
 def _skipped_model(folder: Path) -> str:
     """Why an analysis folder has no model, from its manifest ("" if it does not say)."""
     from ._files import read_manifest
@@ -993,7 +1014,7 @@ def report(folder: str | os.PathLike, *, output: str | os.PathLike | None = None
     its grain files or else the first grains of its stream); the ``generated`` folder of a
     ``grainshape generate`` run (its properties.csv, generator.npz and grain files, or else the
     first grains of that generator's stream for the seed it recorded); or ``count`` grains of
-    the folder's generator.npz (if any, else the default generator of the model) for ``seed``.
+    the folder's generator.npz (if any, else :func:`default_generator`) for ``seed``.
 
     The generated grains are compared with the real grains' original meshes first (exact
     descriptors), their radial meshes beside. ``originals`` are the original meshes (default:
@@ -1035,14 +1056,14 @@ def report(folder: str | os.PathLike, *, output: str | os.PathLike | None = None
         gen_table = read_property_csv(_properties_file(gen_folder))
         saved = (gen_folder if gen_folder.is_dir() else gen_folder.parent) / "generator.npz"
         generator = (GrainGenerator.load(saved, model=model) if saved.is_file()
-                     else GrainGenerator().fit(model))
+                     else default_generator(model, dataset))
         gen_seed = _recorded_seed(saved.parent, seed)
         label = destination_of(gen_folder)
     else:
         gen_folder = None
         saved = folder / "generator.npz"
         generator = (GrainGenerator.load(saved, model=model) if saved.is_file()
-                     else GrainGenerator().fit(model))
+                     else default_generator(model, dataset))
         gen_seed = seed
         gen_table, _ = _generated_sample(generator, count=count, seed=seed, n_meshes=0)
         label = f"{count} grains, seed {seed}"

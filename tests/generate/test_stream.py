@@ -10,6 +10,7 @@ import pytest
 from grainshape.cli import main
 from grainshape.generate import STREAM_BLOCK, GrainGenerator, stream_blocks
 from grainshape.geometry import radial_properties
+from grainshape.workflow import default_generator
 
 
 def _column(path, name):
@@ -26,14 +27,18 @@ def model_file(synthetic_model, tmp_path_factory):
 
 @pytest.mark.parametrize("jobs", [1, 2])
 def test_sample_equals_generate_command(synthetic_model, model_file, tmp_path, jobs):
-    """``sample(10_000, rng=1)`` is ``grainshape generate --count 10000 --seed 1``, grain for
-    grain, for any ``--jobs``."""
+    """``sample(10_000, rng=1)`` of the command line's default generator
+    (``workflow.default_generator``: calibrated, here on the training grains' radial meshes, as
+    a model file has no analysed scans beside it) is ``grainshape generate --count 10000 --seed
+    1``, grain for grain, for any ``--jobs``."""
     n = 10_000
     out = tmp_path / "gen"
     assert main(["generate", str(model_file), "--count", str(n), "--seed", "1", "--format",
                  "none", "--properties", "basic", "--jobs", str(jobs), "--output", str(out),
                  "-q"]) == 0
-    grains = GrainGenerator().fit(synthetic_model).sample(n, rng=1)
+    default = default_generator(synthetic_model)
+    assert default.calibration_ is not None
+    grains = default.sample(n, rng=1)
     props = radial_properties(grains.radii, synthetic_model.directions_, descriptors="basic")
     names, volume = _column(out / "properties.csv", "volume")
     assert names == grains.names
@@ -42,7 +47,7 @@ def test_sample_equals_generate_command(synthetic_model, model_file, tmp_path, j
     _, radius = _column(out / "properties.csv", "mean_radius")
     np.testing.assert_allclose(radius, props.mean_radius, rtol=1e-13, atol=0)
     # and not by accident: another seed differs everywhere
-    other = GrainGenerator().fit(synthetic_model).sample(n, rng=2)
+    other = default.sample(n, rng=2)
     other_v = radial_properties(other.radii, synthetic_model.directions_,
                                 descriptors="volume").volume
     assert np.mean(np.isclose(other_v, volume, rtol=1e-13)) < 0.01

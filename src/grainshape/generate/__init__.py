@@ -4,8 +4,9 @@
 * :class:`GaussianCopula` (the method), :class:`StudentTCopula`, :class:`IndependenceCopula`,
   :class:`MultivariateNormalModel` (no copula, for comparison); :func:`nearest_correlation`.
 * :class:`GrainGenerator` -- fit on a :class:`~grainshape.pod.ShapeModel` (default: the paper's
-  method; options ``normalize="mean_radius"``, ``transform="log"``, ``energy=`` -- see
-  docs/generator.md), ``sample`` / ``sample_iter`` / ``sample_block``: one seeded stream
+  method; options ``normalize="mean_radius"``, ``transform="log"``, ``energy=``, ``calibrate=``
+  -- see docs/generator.md; ``GrainGenerator(**CALIBRATED_OPTIONS)`` is the command line's
+  default), ``sample`` / ``sample_iter`` / ``sample_block``: one seeded stream
   (:func:`stream_blocks`: blocks of ``STREAM_BLOCK`` grains on spawned seeds), the same in the
   library, ``grainshape generate`` and the report; ``meshes``, ``save`` / ``load``;
   :func:`open_generator` accepts a generator file or a shape-model file.
@@ -24,6 +25,7 @@ from ._copulas import (
 )
 from ._generator import (
     BATCH,
+    CALIBRATED_OPTIONS,
     DEFAULT_FLOOR_FRACTION,
     MAX_REJECTION,
     NORMALIZE_OPTIONS,
@@ -54,6 +56,7 @@ __all__ = [
     "open_generator",
     "stream_blocks",
     "STREAM_BLOCK",
+    "CALIBRATED_OPTIONS",
     "RECOMMENDED_OPTIONS",
     "DEFAULT_FLOOR_FRACTION",
     "MAX_REJECTION",

@@ -5,8 +5,12 @@ turned into coefficients by the empirical marginals of the training coefficients
 a multivariate normal -- and maps them to radial functions ``r = mean + a @ modes[:k]`` with
 :meth:`ShapeModel.reconstruct`.
 
-**The default is the paper's method**: Gaussian copula, exact empirical marginals, all modes of the
-POD of the radii. On the 132 embedded stones it matches surface, volume, mean radius, elongation
+**The class's default is the paper's method** (``grainshape generate --preset paper``): Gaussian
+copula, exact empirical marginals, all modes of the POD of the radii. The command line's default
+is ``CALIBRATED_OPTIONS`` of :mod:`grainshape.generate` (``--preset calibrated``: size/shape
+separation, log radii, all modes, calibrated on the scans' convexity and sphericity), the
+generator that validated best against held-out original stones (docs/generator.md, "The
+default"). On the 132 embedded stones it matches surface, volume, mean radius, elongation
 and flatness, but not sphericity and convexity: the generated grains are rougher (convexity median
 0.887 against 0.915), because independent-looking draws of the many high-order coefficients add
 incoherent small-scale relief (see docs/generator.md for the measurements). Options:
@@ -68,7 +72,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import _defaults as _d
-from .._defaults import RECOMMENDED_OPTIONS
+from .._defaults import CALIBRATED_OPTIONS, RECOMMENDED_OPTIONS
 from .._files import load_archive, save_archive
 from .._params import check_float, check_int
 from .._version import __version__
@@ -78,7 +82,7 @@ from ._copulas import COPULAS
 from ._marginals import MARGINAL_KINDS, EmpiricalMarginal
 
 __all__ = ["GrainGenerator", "GeneratedGrains", "open_generator", "stream_blocks",
-           "RECOMMENDED_OPTIONS",
+           "CALIBRATED_OPTIONS", "RECOMMENDED_OPTIONS",
            "DEFAULT_FLOOR_FRACTION", "NORMALIZE_OPTIONS", "TRANSFORMS", "STREAM_BLOCK"]
 
 DEFAULT_FLOOR_FRACTION = 0.05
