@@ -5,9 +5,12 @@ alike):
 
 * baseline: ``python -c "import numpy, scipy.special, scipy.spatial"``;
 * ``grainshape --help`` (target: within 0.5 x the baseline);
-* ``grainshape generate MODEL --count 10 --format none`` (target: within 1.5 x the baseline), as
-  installed (with numba when the ``fast`` extra is there) and with ``GRAINSHAPE_NO_NUMBA=1``
-  (the numpy passes; the same as without numba).
+* ``grainshape generate MODEL --count 10 --format none --preset paper`` (target: within 1.5 x
+  the baseline), as installed (with numba when the ``fast`` extra is there) and with
+  ``GRAINSHAPE_NO_NUMBA=1`` (the numpy passes; the same as without numba): the start-up of the
+  command, with the generator that fits at once;
+* the same with the default preset (``calibrated``, no target): its fit draws and measures the
+  calibration's pilot of 4096 candidates, a cost of the generator, not of the start-up.
 
 MODEL is a shape model of the 132 embedded stones (500 directions), fitted once into a temporary
 folder. Times: wall-clock and CPU (user + system of the child) per process, median and minimum
@@ -78,13 +81,15 @@ def main(argv=None) -> int:
         off = dict(env, GRAINSHAPE_NO_NUMBA="1")
         _run([sys.executable, "-c", _FIT, str(model)], env)        # by the package timed
         gen = [*gs, "generate", str(model), "--count", "10", "--format", "none",
-               "--output", str(work / "out")]
+               "--preset", "paper", "--output", str(work / "out")]
+        default = [a for a in gen if a not in ("--preset", "paper")]
         rows = {
             "baseline (numpy, scipy.special, scipy.spatial)":
                 ([sys.executable, "-c", "import numpy, scipy.special, scipy.spatial"], env),
             "grainshape --help": ([*gs, "--help"], env),
             "generate --count 10": (gen, env),
             "generate --count 10, numba off": (gen, off),
+            "generate --count 10, default preset (calibrated)": (default, env),
         }
         for cmd, e in rows.values():            # warm-up: numba cache, file system cache
             _run(cmd, e)
