@@ -219,8 +219,9 @@ def _add_generate_options(p: argparse.ArgumentParser, d: dict) -> None:
          shown=f"none, the method{by_preset}{','.join(cal['calibrate'])}",
          help="descriptor calibration, e.g. 'convexity,sphericity': keep candidates with the "
               "probability that brings these descriptors to the analysed grains' (the exact "
-              "descriptors of the scans in the analysis folder; docs/generator.md); 'none': "
-              "no calibration")
+              "descriptors of the scans in the analysis folder; docs/generator.md; a convex "
+              "hull per candidate, about 3 candidates per grain); 'none': no calibration (the "
+              "fastest stream, e.g. for 10^6 grains)")
     rec = _D.RECOMMENDED_OPTIONS
     _opt(p, g, "--preset", choices=tuple(_D.PRESETS), value=d["preset"],
          help="'calibrated': --normalize mean_radius --transform log --calibrate "
@@ -300,7 +301,7 @@ def build_parser() -> argparse.ArgumentParser:
         epilog=_examples("""
             grainshape generate study/model.npz --count 1000 --seed 7 --output gen --format stl
             grainshape generate study --count 300 --format yade --max-vertices 64 --output dem
-            grainshape generate study --count 1000000 --format none --properties basic --output big
+            grainshape generate study --count 1000000 --format none --properties basic --calibrate none --output big
         """),
     )
     p.add_argument("model", metavar="MODEL", help="model.npz, generator.npz, or a folder holding one")
