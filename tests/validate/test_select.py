@@ -84,7 +84,7 @@ def test_errors(synthetic_dataset):
 def test_oracle_is_the_yardstick_and_repeats_add_splits(rough_dataset):
     """The oracle (training originals resampled) scores about as well as the candidate that
     generates like the originals, and far better than the one that does not; ``repeats`` adds
-    new splits after the first one, which stays as it was."""
+    new splits, and the splits (hence the oracle) do not depend on the candidates."""
     ds = rough_dataset
     model = ShapeModel().fit(ds)
     smooth = _with_reference(ds, model.reconstruct(model.coefficients_[:, :3], k=3))
@@ -98,9 +98,9 @@ def test_oracle_is_the_yardstick_and_repeats_add_splits(rough_dataset):
         assert sel.oracle["score"] < good["score"] + 0.05 < bad["score"]
         assert f"scores {sel.oracle['score']:.3f}" in sel.reason
     assert "2 x 3 held-out folds" in two.reason
-    for r1, r2 in zip(one.rows, two.rows, strict=True):
-        assert r2["fold_scores"][:3] == r1["fold_scores"]
-    assert two.oracle["fold_scores"][:3] == one.oracle["fold_scores"]
+    alone = select_generator(smooth, candidates=CANDIDATES[1:], n_generated=150, repeats=2, rng=1)
+    assert alone.oracle == two.oracle
+    assert alone.rows[0]["fold_scores"] != two.rows[1]["fold_scores"]   # its own seeds
     assert one.to_dict()["oracle"] == one.oracle
     with pytest.raises(ParameterError, match="repeats"):
         select_generator(smooth, candidates=CANDIDATES, repeats=0)

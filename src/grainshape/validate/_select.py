@@ -178,18 +178,15 @@ def select_generator(dataset, *, candidates: Sequence[dict] = AUTO_CANDIDATES, f
     candidates = [c for c in candidates if all(k in names for k in _calibrated(c))]
     with_ang = "angularity" in ref and len(ref["angularity"]) == n
     g = np.random.default_rng(rng)
-    # held-out parts: (test, train) index pairs, ``folds`` per repeat
+    # held-out parts: (test, train) index pairs, ``folds`` per repeat; the splits come first
+    # from the stream, so they do not depend on the candidates
     parts = []
-    for r in range(repeats):
+    for _ in range(repeats):
         part = np.array_split(g.permutation(n), folds)
         parts += [(np.sort(part[f]),
                    np.sort(np.concatenate([part[j] for j in range(folds) if j != f])))
                   for f in range(folds)]
-        if r == 0:   # the first repeat's seeds come where a single split always had them
-            seeds = g.integers(0, 2**32, size=(len(candidates), folds))
-    if repeats > 1:
-        seeds = np.hstack([seeds, g.integers(0, 2**32, size=(len(candidates),
-                                                               (repeats - 1) * folds))])
+    seeds = g.integers(0, 2**32, size=(len(candidates), repeats * folds))
     from scipy.stats import ks_2samp
 
     def fit(train, opts):
