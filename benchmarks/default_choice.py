@@ -9,7 +9,7 @@ method (mean and standard error over the parts, and how many parts it wins), and
 with the **oracle**, a perfect generator of the training stones (their own descriptors
 resampled), which no generator fitted on them can be expected to beat.
 
-    nice .venv/bin/python benchmarks/default_choice.py          # about 10 minutes on 2 cores
+    nice .venv/bin/python benchmarks/default_choice.py          # about 15 minutes on 2 cores
 
 One 3-fold split cannot separate candidates closer than a few hundredths of D (the fold-to-fold
 spread of one candidate is about 0.05); the repeats can.
@@ -28,14 +28,16 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 CALIBRATED = ("convexity", "sphericity")
 #: The candidates: the published method, the same calibrated, size/shape separation with log
-#: radii (all modes, and two energy thresholds), with and without calibration.
+#: radii (all modes, and an energy threshold), with and without calibration, and the calibration
+#: extended to flatness (which the two-descriptor one moves down).
 CANDIDATES = (
     {},
     {"calibrate": CALIBRATED},
     {"normalize": "mean_radius", "transform": "log"},
     {"normalize": "mean_radius", "transform": "log", "calibrate": CALIBRATED},
     {"normalize": "mean_radius", "transform": "log", "energy": 0.99, "calibrate": CALIBRATED},
-    {"normalize": "mean_radius", "transform": "log", "energy": 0.995, "calibrate": CALIBRATED},
+    {"normalize": "mean_radius", "transform": "log",
+     "calibrate": (*CALIBRATED, "flatness")},
 )
 
 
@@ -50,6 +52,7 @@ def main(argv=None) -> int:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--cache", default="/tmp/grainshape-original-match",
                    help="cache of benchmarks/original_match.py (the radial dataset)")
+    p.add_argument("--json", help="write the selection (every part's scores) as JSON")
     args = p.parse_args(argv)
     t0 = time.perf_counter()
     ds = om.dataset(om.Cache(Path(args.cache)), 500, "two-stage")
@@ -79,6 +82,10 @@ def main(argv=None) -> int:
     print(f"| oracle: the training stones resampled | | {oracle.mean():.3f} | "
           f"{(oracle - paper).mean():+.3f} +- {se(oracle - paper):.3f} | | |")
     print(sel.reason)
+    if args.json:
+        import json
+
+        Path(args.json).write_text(json.dumps(sel.to_dict(), indent=1, default=list))
     return 0
 
 
