@@ -27,17 +27,22 @@ def test_import_grainshape_and_help_load_no_heavy_module():
 
 
 def test_generate_loads_neither_scipy_stats_nor_tqdm(tmp_path):
-    """``grainshape generate MODEL --count 10 --format none`` (stderr not a terminal): no
-    scipy.stats, no matplotlib, no tqdm; numba only as the optional compiled kernel."""
+    """``grainshape generate MODEL --count 10 --format none --preset paper`` (stderr not a
+    terminal): no scipy.stats, no matplotlib, no tqdm; numba only as the optional compiled
+    kernel. The default preset adds scipy.stats (the calibration's kernel densities) and nothing
+    else."""
     from grainshape.datasets import stones
     from grainshape.pod import ShapeModel
     from grainshape.radial import build_dataset
 
     model = tmp_path / "model.npz"
     ShapeModel().fit(build_dataset(stones()[:20], directions=100)).save(model)
-    code = ("from grainshape.cli import main\n"
-            "assert main(['generate', sys.argv[1], '--count', '10', '--format', 'none', "
-            "'--output', sys.argv[2], '--quiet']) == 0")
-    loaded = _loaded(code, str(model), str(tmp_path / "out"))
-    assert loaded <= {"numba"}, loaded
-    assert (tmp_path / "out" / "properties.csv").is_file()
+    for preset, allowed in (("paper", {"numba"}), (None, {"numba", "scipy.stats"})):
+        out = tmp_path / f"out_{preset}"
+        extra = f", '--preset', {preset!r}" if preset else ""
+        code = ("from grainshape.cli import main\n"
+                "assert main(['generate', sys.argv[1], '--count', '10', '--format', 'none', "
+                f"'--output', sys.argv[2], '--quiet'{extra}]) == 0")
+        loaded = _loaded(code, str(model), str(out))
+        assert loaded <= allowed, (preset, loaded)
+        assert (out / "properties.csv").is_file()
