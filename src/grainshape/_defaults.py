@@ -25,9 +25,9 @@ SCAN = {"surface": "auto", "max_hole": 0.10, "floor": "auto"}
 #: grainshape generate / workflow.generate (preset: of the command line only, below)
 GENERATE = {"count": 1000, "seed": 0, "fmt": "stl", "properties": "all", "jobs": 1,
             "preset": "calibrated"}
-#: GrainGenerator options (the class's own defaults, and ``--preset paper``): the published method (Gaussian copula, exact marginals, all modes,
-#: linear radii); None = not set (all modes, no energy threshold, no size/shape separation,
-#: the default radius floor)
+#: GrainGenerator options (the class's own defaults, and ``--preset paper``): the published
+#: method (Gaussian copula, exact marginals, all modes, linear radii); None = not set (all modes,
+#: no energy threshold, no size/shape separation, the default radius floor)
 GENERATOR = {"copula": "gaussian", "marginal": "exact", "n_modes": None, "energy": None,
              "normalize": None, "transform": "linear", "radius_floor": None,
              "calibrate": None}

@@ -10,10 +10,11 @@ copula, exact empirical marginals, all modes of the POD of the radii. The comman
 is ``CALIBRATED_OPTIONS`` of :mod:`grainshape.generate` (``--preset calibrated``: size/shape
 separation, log radii, all modes, calibrated on the scans' convexity and sphericity), the
 generator that validated best against held-out original stones (docs/generator.md, "The
-default"). On the 132 embedded stones it matches surface, volume, mean radius, elongation
-and flatness, but not sphericity and convexity: the generated grains are rougher (convexity median
-0.887 against 0.915), because independent-looking draws of the many high-order coefficients add
-incoherent small-scale relief (see docs/generator.md for the measurements). Options:
+default"). On the 132 embedded stones the paper's method matches surface, volume, mean radius,
+elongation and flatness, but not sphericity and convexity: the generated grains are rougher
+(convexity median 0.887 against 0.915), because independent-looking draws of the many high-order
+coefficients add incoherent small-scale relief (see docs/generator.md for the measurements).
+Options:
 
 * ``normalize="mean_radius"`` -- size/shape separation: the POD of ``r / R_m`` and ``log R_m`` as
   one more copula variable, so the dependence of shape on size is modelled (and every generated
