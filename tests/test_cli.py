@@ -346,6 +346,9 @@ def test_default_preset_on_a_saved_generator_and_on_too_few_grains(study, scans,
     assert "3 grains, the calibration of the preset 'calibrated' needs at least 4" in err
     gen = GrainGenerator.load(few / "g" / "generator.npz")
     assert (gen.normalize, gen.transform, gen.calibrate) == ("mean_radius", "log", None)
+    # the report of the bare analysis draws the same default generator
+    assert main(["report", str(few / "A"), "-q"]) == 0
+    assert (few / "A" / "report.html").is_file()
     code = main(["generate", str(few / "A"), "--count", "5", "--calibrate", "convexity,sphericity",
                  "--format", "none", "--output", str(few / "explicit"), "-q"])
     assert code == 2 and not (few / "explicit").exists()

@@ -494,14 +494,19 @@ def default_generator(model, dataset=None):
     """The command line's default generator (``--preset calibrated``,
     :data:`grainshape.generate.CALIBRATED_OPTIONS`) fitted on ``model``, calibrated on the exact
     descriptors of ``dataset.properties`` (the analysed scans) when it has them, else on the
-    training grains' radial meshes."""
+    training grains' radial meshes; without the calibration on a model of fewer grains than it
+    needs (the number of calibrated descriptors + 2), as ``grainshape generate`` does."""
     from .generate import CALIBRATED_OPTIONS, GrainGenerator
 
+    options = dict(CALIBRATED_OPTIONS)
+    names = options["calibrate"]
+    if int(np.shape(model.coefficients_)[0]) < len(names) + 2:
+        options.pop("calibrate")
+        return GrainGenerator(**options).fit(model)
     props = dict(getattr(dataset, "properties", None) or {})
-    names = CALIBRATED_OPTIONS["calibrate"]
     reference = ({k: np.asarray(props[k], dtype=float) for k in names}
                  if all(k in props for k in names) else None)
-    return GrainGenerator(**CALIBRATED_OPTIONS).fit(model, reference=reference)
+    return GrainGenerator(**options).fit(model, reference=reference)
 
 
 def _skipped_model(folder: Path) -> str:
