@@ -896,6 +896,7 @@ def _run_generator_options(args, console: Console) -> dict:
     has too few grains for it (an explicit ``--calibrate`` is refused there instead)."""
     from . import workflow
     from ._files import archive_kind
+    from .generate._calibration import min_grains
 
     options = _generator_options(args)
     from_preset = {_GENERATOR_ARGS[k] for k in getattr(args, "_preset_keys", ())}
@@ -903,7 +904,7 @@ def _run_generator_options(args, console: Console) -> dict:
     if archive_kind(path, what="grain generator or shape model") == "grain-generator":
         return {k: v for k, v in options.items() if k not in from_preset}
     if "calibrate" in from_preset and options.get("calibrate"):
-        n, needed = workflow.model_grains(path), len(options["calibrate"]) + 2
+        n, needed = workflow.model_grains(path), min_grains(len(options["calibrate"]))
         if n < needed:
             console.warn(f"{path}: {n} grains, the calibration of the preset "
                          f"'{args.preset}' needs at least {needed}: generated without it")

@@ -495,12 +495,13 @@ def default_generator(model, dataset=None):
     :data:`grainshape.generate.CALIBRATED_OPTIONS`) fitted on ``model``, calibrated on the exact
     descriptors of ``dataset.properties`` (the analysed scans) when it has them, else on the
     training grains' radial meshes; without the calibration on a model of fewer grains than it
-    needs (the number of calibrated descriptors + 2), as ``grainshape generate`` does."""
+    needs (``generate._calibration.min_grains``), as ``grainshape generate`` does."""
     from .generate import CALIBRATED_OPTIONS, GrainGenerator
+    from .generate._calibration import min_grains
 
     options = dict(CALIBRATED_OPTIONS)
     names = options["calibrate"]
-    if int(np.shape(model.coefficients_)[0]) < len(names) + 2:
+    if int(np.shape(model.coefficients_)[0]) < min_grains(len(names)):
         options.pop("calibrate")
         return GrainGenerator(**options).fit(model)
     props = dict(getattr(dataset, "properties", None) or {})

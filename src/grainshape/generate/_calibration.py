@@ -34,6 +34,12 @@ CAP_QUANTILE = 0.98
 PILOT_SEED = 20261221
 
 
+def min_grains(n_descriptors: int) -> int:
+    """The fewest grains (with finite values) a calibration on ``n_descriptors`` descriptors is
+    fitted on: its kernel density needs a non-singular covariance, so more than ``d + 1``."""
+    return int(n_descriptors) + 2
+
+
 class DescriptorCalibration:
     """Acceptance probabilities that bring generated grains to a reference on a few descriptors.
 
@@ -62,8 +68,9 @@ class DescriptorCalibration:
                                  f"arrays, got shapes {ref.shape} and {pil.shape}")
         ref = ref[np.all(np.isfinite(ref), axis=1)]
         pil = pil[np.all(np.isfinite(pil), axis=1)]
-        if len(ref) <= d + 1 or len(pil) <= d + 1:
-            raise ParameterError(f"calibration on {self.names} needs more than {d + 1} reference "
+        if min(len(ref), len(pil)) < min_grains(d):
+            raise ParameterError(f"calibration on {self.names} needs more than "
+                                 f"{min_grains(d) - 1} reference "
                                  f"grains and pilot grains with finite values, got {len(ref)} and "
                                  f"{len(pil)}")
         if not 0.0 < cap_quantile <= 1.0:
