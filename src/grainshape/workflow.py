@@ -505,8 +505,7 @@ def default_generator(model, dataset=None):
         options.pop("calibrate")
         return GrainGenerator(**options).fit(model)
     props = dict(getattr(dataset, "properties", None) or {})
-    reference = ({k: np.asarray(props[k], dtype=float) for k in names}
-                 if all(k in props for k in names) else None)
+    reference = props if all(k in props for k in names) else None
     return GrainGenerator(**options).fit(model, reference=reference)
 
 
