@@ -12,13 +12,10 @@ from .._params import check_float, check_int
 from ..errors import ParameterError
 from ..geometry import _kernel
 from ..mesh import TriangleMesh
+from ..units import metres_per
 
 __all__ = ["as_mesh_list", "file_stems", "grid_positions", "volume_area_centroid",
            "check_max_vertices", "si_scale", "default_grid"]
-
-#: Factor from a length unit to metres.
-_TO_METRES = {"m": 1.0, "dm": 0.1, "cm": 0.01, "mm": 0.001, "um": 1e-6, "µm": 1e-6}
-
 
 def si_scale(meshes: Sequence[TriangleMesh], scale: float | None) -> float:
     """``scale`` if given (checked > 0), else the factor from the grains' unit to metres.
@@ -34,11 +31,7 @@ def si_scale(meshes: Sequence[TriangleMesh], scale: float | None) -> float:
     if len(units) > 1:
         raise ParameterError(
             f"the grains have several units {sorted(units)}; give `scale` explicitly")
-    unit = units.pop()
-    if unit not in _TO_METRES:
-        raise ParameterError(
-            f"unknown grain unit {unit!r} (known: {', '.join(_TO_METRES)}); give `scale`")
-    return _TO_METRES[unit]
+    return metres_per(units.pop(), remedy="give `scale` (metres per unit)")
 
 _UNSAFE = re.compile(r"[^A-Za-z0-9._-]+")
 

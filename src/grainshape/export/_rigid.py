@@ -17,16 +17,13 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import units
 from .._files import atomic_write
 from ..errors import ParameterError
 from ..mesh import TriangleMesh
 from ._tables import write_properties_csv
 
-__all__ = ["RigidBodies", "rigid_bodies", "write_rigid_bodies", "export_rigid_bodies",
-           "METRES_PER_UNIT"]
-
-METRES_PER_UNIT = {"m": 1.0, "dm": 0.1, "cm": 0.01, "mm": 0.001, "um": 1e-6}
-
+__all__ = ["RigidBodies", "rigid_bodies", "write_rigid_bodies", "export_rigid_bodies"]
 
 @dataclass(frozen=True)
 class RigidBodies:
@@ -80,13 +77,10 @@ class RigidBodies:
 
 
 def metres_per(unit: str, scale: float | None = None) -> float:
+    """``scale`` if given, else metres per one ``unit`` (:mod:`grainshape.units`)."""
     if scale is not None:
         return float(scale)
-    key = (unit or "").strip().lower()
-    if key not in METRES_PER_UNIT:
-        raise ParameterError(f"the grains' length unit {unit!r} is not one of "
-                             f"{', '.join(METRES_PER_UNIT)}; give `scale` (metres per unit)")
-    return METRES_PER_UNIT[key]
+    return units.metres_per(unit, remedy="give `scale` (metres per unit)")
 
 
 def rigid_bodies(meshes: Sequence[TriangleMesh], *, density: float, frame: str,

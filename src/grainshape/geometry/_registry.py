@@ -40,6 +40,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import ParameterError
+from ..units import mm_per
 
 __all__ = [
     "Descriptor",
@@ -232,9 +233,7 @@ def _sphericity(m: Measures) -> np.ndarray:
 
 
 def _mm_per_unit(m: Measures, what: str) -> float:
-    from ..specimen._grading import unit_to_mm
-
-    return unit_to_mm(m.unit, what=what)
+    return mm_per(m.unit, what=what)
 
 
 def _mass(m: Measures) -> np.ndarray:

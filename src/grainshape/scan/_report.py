@@ -8,22 +8,23 @@ import os
 from collections.abc import Sequence
 from pathlib import Path
 
+from ..units import LENGTH_UNITS, find_unit
+
 __all__ = ["write_scan_report_csv", "plausible_size_warning", "scan_report_section", "UNIT_METRES",
            "PLAUSIBLE_SIZE"]
 
-#: metres per unit, for the size check
-UNIT_METRES = {"m": 1.0, "dm": 0.1, "cm": 0.01, "mm": 1e-3, "um": 1e-6, "µm": 1e-6,
-               "in": 0.0254, "ft": 0.3048}
+#: metres per unit of every spelling of grainshape's length units, for the size check
+UNIT_METRES = {s: u.metres for u in LENGTH_UNITS.values() for s in u.spellings}
 #: plausible equivalent diameters of a scanned grain, in metres: a sand grain to a block of rock
 PLAUSIBLE_SIZE = (1e-4, 2.0)
 
 
 def plausible_size_warning(d_eq: float, unit: str) -> str:
     """A warning when an equivalent diameter ``d_eq`` (in ``unit``) is outside 0.1 mm .. 2 m; else ""."""
-    k = UNIT_METRES.get(unit.strip().lower() if unit else "")
-    if k is None or not math.isfinite(d_eq):
+    found = find_unit(unit)
+    if found is None or not math.isfinite(d_eq):
         return ""
-    size = d_eq * k
+    size = d_eq * found.metres
     lo, hi = PLAUSIBLE_SIZE
     if lo <= size <= hi:
         return ""

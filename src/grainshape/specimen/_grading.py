@@ -16,29 +16,19 @@ import numpy as np
 
 from .._files import atomic_write
 from ..errors import GrainReadError, ParameterError
+from ..units import mm_per as unit_to_mm
 
-__all__ = ["Grading", "read_grading", "passing_percent", "DEFAULT_SIEVES_MM", "UNIT_TO_MM",
+__all__ = ["Grading", "read_grading", "passing_percent", "DEFAULT_SIEVES_MM",
            "unit_to_mm", "PRESETS", "grading_of"]
 
 #: Default sieve series for a sieve analysis: apertures in a ratio of about sqrt(2) (mm).
 DEFAULT_SIEVES_MM = (1.0, 1.4, 2.0, 2.8, 4.0, 5.6, 8.0, 11.2, 16.0, 22.4, 31.5, 45.0, 63.0, 90.0,
                      125.0, 180.0, 250.0, 355.0, 500.0, 710.0, 1000.0)
 
-UNIT_TO_MM = {"mm": 1.0, "cm": 10.0, "dm": 100.0, "m": 1000.0, "um": 1e-3, "µm": 1e-3}
-
 #: Named gradings. Empty: the limits of EN 13450 could not be read from a public text of the
 #: standard (docs/dem.md says which sources were found), so none is hard-coded from memory; give
 #: the curve of your specification as a CSV file.
 PRESETS: dict[str, tuple[tuple[float, float], ...]] = {}
-
-
-def unit_to_mm(unit: str, *, what: str = "the grains") -> float:
-    """Millimetres per one ``unit``; a clear error for an unknown unit."""
-    key = (unit or "").strip().lower()
-    if key not in UNIT_TO_MM:
-        raise ParameterError(f"the length unit of {what} is {unit!r}, not one of "
-                             f"{', '.join(k for k in UNIT_TO_MM if k != 'µm')}: give it as `unit`")
-    return UNIT_TO_MM[key]
 
 
 @dataclass(frozen=True)
