@@ -17,6 +17,9 @@ Definitions of every quantity: docs/architecture.md, "Definitions" and "Principa
 * :func:`angularity`: the difference of normals between two smoothing scales (0.1 and 0.2
   ``d_eq``), area-averaged: 0 for a sphere, about 0.13 rad for a cube, independent of the mesh
   resolution above the smoothing scale (docs/architecture.md, "Definitions").
+* :func:`sieve_size`, :func:`sieve_sizes`, :func:`caliper_dimensions`: the side of the
+  smallest square aperture a grain passes through, its maximum length and minimum thickness
+  (docs/dem.md, "Sieve size"; the registry's opt-in ``sieve_size`` in mm).
 * :data:`DESCRIPTORS`, the descriptor registry (:class:`Descriptor`: name, label, unit
   dimension, definition, sources, needs, compute function): every column list, summary, KS
   table, figure label and report reads it; :func:`register_descriptor` adds one;
@@ -42,6 +45,7 @@ from ._registry import (
     register_descriptor,
     summary_descriptors,
 )
+from ._sieve import caliper_dimensions, sieve_size, sieve_sizes
 
 __all__ = [
     "MassProperties",
@@ -68,4 +72,7 @@ __all__ = [
     "optional_descriptors",
     "angularity",
     "ANGULARITY_SCALES",
+    "sieve_size",
+    "sieve_sizes",
+    "caliper_dimensions",
 ]

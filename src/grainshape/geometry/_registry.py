@@ -26,7 +26,7 @@ that needs a parameter declares it (``parameters=("density",)``); the caller giv
 ``parameters={"density": 2700.0}`` and the compute function reads ``measures.parameters``;
 asking for it without the value raises a :class:`ParameterError` naming the parameter. Registered
 opt-in descriptors: ``mass`` (kg, needs ``density`` in kg/m^3) and ``sieve_size`` (mm, the
-smallest square aperture, :func:`grainshape.specimen.sieve_size`), the columns of
+smallest square aperture, :func:`grainshape.geometry.sieve_size`), the columns of
 ``grainshape specimen``'s properties.csv; ``angularity`` (radians, the difference of normals of
 :func:`grainshape.geometry.angularity`, 0.05 - 0.3 s a grain), eighth in the KS tables when
 asked for (``grainshape validate --angularity``, ``report`` / ``demo --angularity N``).
@@ -41,6 +41,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..units import mm_per
+from ._sieve import sieve_size
 
 __all__ = [
     "Descriptor",
@@ -246,9 +247,7 @@ def _mass(m: Measures) -> np.ndarray:
 
 
 def _sieve_size(m: Measures) -> np.ndarray:
-    """Sieve size in mm (:func:`grainshape.specimen.sieve_size` of each grain's vertices)."""
-    from ..specimen._sieve import sieve_size
-
+    """Sieve size in mm (:func:`grainshape.geometry.sieve_size` of each grain's vertices)."""
     mm = _mm_per_unit(m, "the grains (for their sieve size in mm)")
     points = m.points()
     items = points if m.progress is None else m.progress(points)

@@ -1,8 +1,8 @@
 """Ballast specimens for DEM: sieve size, grading curves by mass, standard shape indices.
 
 * :func:`sieve_size`, :func:`sieve_sizes`, :func:`caliper_dimensions` - the smallest square
-  aperture a grain passes, its maximum length and minimum thickness (definitions in the module
-  ``_sieve`` and docs/dem.md).
+  aperture a grain passes, its maximum length and minimum thickness (geometric quantities of a
+  grain, from :mod:`grainshape.geometry`; definitions in docs/dem.md).
 * :class:`Grading`, :func:`read_grading`, :func:`grading_of`, :func:`passing_percent` - grading
   curves (``sieve_mm,passing_percent`` CSV files).
 * :func:`shape_indices` - flakiness index (EN 933-3), shape index (EN 933-4), Zingg classes,
@@ -15,6 +15,7 @@
 User documentation: docs/dem.md.
 """
 
+from ..geometry import caliper_dimensions, sieve_size, sieve_sizes
 from ._grading import (
     DEFAULT_SIEVES_MM,
     PRESETS,
@@ -35,7 +36,6 @@ from ._run import (
     staged_output,
     write_sieve_analysis,
 )
-from ._sieve import caliper_dimensions, sieve_size, sieve_sizes
 from ._specimen import SHAPE_MODES, Specimen, draw_specimen, relative_classes, relative_size
 
 __all__ = [

@@ -20,6 +20,7 @@ import numpy as np
 from .. import _defaults as _d
 from .._files import atomic_write
 from ..errors import GrainReadError, OutputError, ParameterError
+from ..geometry import caliper_dimensions
 from ._grading import (
     DEFAULT_SIEVES_MM,
     passing_percent,
@@ -27,7 +28,6 @@ from ._grading import (
     write_grading_csv,
 )
 from ._indices import shape_indices
-from ._sieve import caliper_dimensions
 
 __all__ = ["SieveAnalysis", "sieve_analysis", "write_sieve_analysis", "staged_output", "specimen",
            "SpecimenRun", "SPECIMEN_FORMATS",
