@@ -51,6 +51,21 @@ def _square(x):
     return x * x
 
 
+def _pid(_):
+    import os
+
+    return os.getpid()
+
+
+def _blas_sums(seed: int) -> bytes:
+    """Reductions that a multi-threaded BLAS splits (and so sums in another order)."""
+    g = np.random.default_rng(seed)
+    a = g.standard_normal((300, 400))
+    gram = a.T @ a
+    w = np.linalg.eigvalsh(gram)
+    return (gram.sum(axis=0) @ w[:, None] * 1e-3).tobytes() + np.linalg.svd(a[:, :50])[1].tobytes()
+
+
 def _meshes(n: int = 6) -> list[TriangleMesh]:
     """n perturbed, scaled icospheres (distinct volumes and centroids)."""
     import trimesh
@@ -176,9 +191,51 @@ def test_process_pool_raises_first_failure(meshes, pool):
         map_grains(_fail_on_third, meshes, scheduler=pool, chunksize=1)
 
 
-def test_unpicklable_func_is_refused_clearly():
+def test_workers_raise_the_first_failure_in_input_order_with_its_traceback(meshes):
+    with pytest.raises(GrainReadError, match=r"grain_2\.obj: truncated") as err:
+        map_grains(_fail_on_third, meshes, jobs=2, chunksize=1)
+    (note,) = err.value.__notes__
+    assert "raised in a worker process" in note and "_fail_on_third" in note
+    got = map_grains(_fail_on_third, meshes, jobs=2, on_error="return")
+    assert type(got[2]) is GrainReadError and got[2].path == "grain_2.obj"
+
+
+def test_same_bytes_for_one_and_two_jobs_with_blas_reductions():
+    seeds = list(range(6))
+    serial = map_grains(_blas_sums, seeds)
+    assert map_grains(_blas_sums, seeds, jobs=2) == serial
+    assert map_grains(_blas_sums, seeds, jobs=2, chunksize=1) == serial
+    assert len(set(serial)) == len(seeds)
+
+
+def test_worker_processes_are_reused_across_calls():
+    import os
+
+    first = set(map_grains(_pid, range(8), jobs=2, chunksize=1))
+    second = set(map_grains(_pid, range(8), jobs=2, chunksize=1))
+    assert os.getpid() not in first and 1 <= len(first) <= 2
+    assert first & second          # the same processes served the second call
+
+
+def test_available_memory_is_what_the_kernel_calls_available():
+    from grainshape.parallel import available_memory
+
+    with open("/proc/meminfo", encoding="ascii") as handle:
+        info = {line.split(":")[0]: int(line.split()[1]) * 1024 for line in handle}
+    got = available_memory()
+    assert 0 < got <= info["MemTotal"]                 # never RAM + swap
+    assert got == pytest.approx(info["MemAvailable"], rel=0.2)
+
+
+def test_lambdas_travel_and_an_unpicklable_func_is_refused_clearly():
+    import threading
+
+    # functions travel with cloudpickle: a lambda and a closure run on the workers
+    offset = 3
+    assert map_grains(lambda x: x + offset, range(4), jobs=2) == [3, 4, 5, 6]
+    lock = threading.Lock()
     with pytest.raises(ParameterError, match=r"`func` must be picklable.*jobs=2"):
-        map_grains(lambda x: x, range(4), jobs=2)
+        map_grains(lambda x: (lock, x), range(4), jobs=2)
 
 
 # --------------------------------------------------------------------------------------------
@@ -273,6 +330,7 @@ def test_chunk_results_do_not_depend_on_workers(pool, dask_client):
     serial = _chunked(n, seed)
     assert serial.shape == (n, 3)
     np.testing.assert_array_equal(_chunked(n, seed, scheduler=pool), serial)
+    np.testing.assert_array_equal(_chunked(n, seed, jobs=2), serial)
     np.testing.assert_array_equal(_chunked(n, seed, scheduler=dask_client), serial)
     # a different seed gives different numbers (the seeds really are used)
     assert not np.array_equal(_chunked(n, seed + 1), serial)
@@ -327,6 +385,8 @@ def test_stream_blocks_identical_for_any_jobs(generator, pool):
     assert [b.size for b in blocks] == [STREAM_BLOCK, STREAM_BLOCK, 250]
     pooled = map_grains(generator.sample_block, blocks, scheduler=pool, chunksize=1)
     whole = generator.sample(n, 9)
+    two_jobs = map_grains(generator.sample_block, blocks, jobs=2, chunksize=1)
+    assert np.concatenate([b.radii for b in two_jobs]).tobytes() == whole.radii.tobytes()
     np.testing.assert_array_equal(np.concatenate([b.radii for b in pooled]), whole.radii)
     np.testing.assert_array_equal(np.concatenate([b.coefficients for b in pooled]),
                                   whole.coefficients)

@@ -1,20 +1,21 @@
-"""Run per-grain work serially, on a local process pool or on Dask, with identical results.
+"""Run per-grain work serially, on local worker processes or on Dask, with identical results.
 
-Two entry points:
+Entry points:
 
 * :func:`map_grains` applies a function to every item of a sequence (read one file, measure one
   grain, cast the rays of one mesh...) and returns the results **in input order**. ``jobs=1`` runs
-  in this process; ``jobs=N`` uses a :class:`concurrent.futures.ProcessPoolExecutor` of N spawned
-  processes; ``scheduler="dask"`` starts a local Dask cluster of ``jobs`` single-threaded worker
-  processes, ``scheduler="dask:tcp://host:port"`` uses an existing Dask scheduler. The function and
-  the items travel to other processes by pickling, so for ``jobs > 1`` the function must be defined
-  at the top level of an importable module (``functools.partial`` of such a function is fine).
+  in this process; ``jobs=N`` runs on N worker processes of joblib's loky backend (kept alive and
+  reused by the next call, results in order, functions sent with cloudpickle);
+  ``scheduler="dask"`` starts a local Dask cluster of ``jobs`` single-threaded worker processes,
+  ``scheduler="dask:tcp://host:port"`` uses an existing Dask scheduler, both through joblib's
+  Dask backend. The items travel to other processes by pickling.
 * :func:`plan_chunks` cuts seeded work into fixed chunks: ``n`` grains in chunks of ``chunk_size``
   **independent of the number of workers**, chunk ``i`` with the ``i``-th child of
   ``numpy.random.SeedSequence(seed).spawn(...)``. Every chunk draws the same random numbers
   whichever process runs it (``map_grains(func, plan_chunks(...))``). The seeded stream of virtual
   grains is defined on these chunks (:func:`grainshape.generate.stream_blocks`), so generation
   across workers gives, grain for grain, the same result for any ``jobs`` and any scheduler.
+* :func:`available_memory`: bytes of memory the system can give now without swapping (psutil).
 
 Failures: with ``on_error="raise"`` (default) the exception of the first failing item, in input
 order, is raised in the caller (as a serial loop would); with ``on_error="return"`` the exception
@@ -23,19 +24,19 @@ Exceptions are carried back from worker processes with their class, arguments an
 (also for exception classes whose ``__init__`` signature does not pickle), and the worker's
 traceback is attached as a note.
 
-Worker processes limit BLAS to one thread each (with :mod:`threadpoolctl` when it is installed;
-Dask's nanny sets ``OPENBLAS_NUM_THREADS=1`` itself), so that N workers do not oversubscribe the
-cores; the serial path (``jobs=1``) runs the items with one BLAS thread too, so that the results
-are the same bytes for any ``jobs`` and any core count. Dask is imported only when a Dask scheduler is requested.
+Identical bytes for any ``jobs``: every item runs with one BLAS thread, in the worker processes
+and in the serial path alike (:mod:`threadpoolctl`), because a BLAS reduction split over threads
+sums in another order; the chunks of work never depend on the number of workers. Dask and
+joblib's Dask backend are imported only when a Dask scheduler is requested.
 """
 
 from __future__ import annotations
 
 import concurrent.futures
 import math
-import multiprocessing
 import pickle
 import traceback
+import warnings
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -50,6 +51,7 @@ __all__ = [
     "plan_chunks",
     "Chunk",
     "DEFAULT_CHUNK_SIZE",
+    "available_memory",
 ]
 
 #: Grains per chunk in :func:`plan_chunks` when no ``chunk_size`` is given.
@@ -57,6 +59,18 @@ DEFAULT_CHUNK_SIZE = 1000
 
 _ON_ERROR = ("raise", "return")
 _LOCAL_HTTP = "127.0.0.1:0"  # Dask HTTP/dashboard server of local clusters: any free local port
+_SCHEDULERS = "None, 'processes', 'dask' or 'dask:tcp://HOST:PORT'"
+
+
+def available_memory() -> float | None:
+    """Bytes of memory available to a new allocation without swapping (psutil's
+    ``virtual_memory().available``: free memory plus reclaimable caches), or None if unknown."""
+    try:
+        import psutil
+
+        return float(psutil.virtual_memory().available)
+    except (ImportError, OSError, RuntimeError):  # pragma: no cover - no psutil / no /proc
+        return None
 
 
 # --------------------------------------------------------------------------------------------
@@ -76,34 +90,22 @@ class _Failure:
     remote_traceback: str
 
 
+def _pickles(value) -> bool:
+    try:
+        pickle.loads(pickle.dumps(value))
+    except Exception:  # noqa: BLE001 - any pickling problem means: it does not travel
+        return False
+    return True
+
+
 def _pack_exception(exc: BaseException) -> _Failure:
     tb = "".join(traceback.format_exception(type(exc), exc, exc.__traceback__))
-    payload = None
-    try:
-        data = pickle.dumps(exc)
-        pickle.loads(data)
-        payload = data
-    except Exception:  # noqa: BLE001 - any pickling problem means: rebuild by hand
-        payload = None
-    cls = type(exc)
-    try:
-        pickle.loads(pickle.dumps(cls))
-    except Exception:  # noqa: BLE001
-        cls = None
-    state = {}
-    for key, value in vars(exc).items():
-        try:
-            pickle.dumps(value)
-        except Exception:  # noqa: BLE001
-            continue
-        state[key] = value
-    try:
-        args = tuple(exc.args)
-        pickle.dumps(args)
-    except Exception:  # noqa: BLE001
-        args = (str(exc),)
-    return _Failure(payload, cls, args, state, str(exc), f"{type(exc).__module__}."
-                    f"{type(exc).__qualname__}", tb)
+    payload = pickle.dumps(exc) if _pickles(exc) else None
+    cls = type(exc) if _pickles(type(exc)) else None
+    state = {key: value for key, value in vars(exc).items() if _pickles(value)}
+    args = tuple(exc.args) if _pickles(tuple(exc.args)) else (str(exc),)
+    return _Failure(payload, cls, args, state, str(exc),
+                    f"{type(exc).__module__}.{type(exc).__qualname__}", tb)
 
 
 def _unpack_exception(failure: _Failure) -> BaseException:
@@ -111,19 +113,18 @@ def _unpack_exception(failure: _Failure) -> BaseException:
     if failure.payload is not None:
         try:
             exc = pickle.loads(failure.payload)
-        except Exception:  # noqa: BLE001
+        except Exception:  # noqa: BLE001 - e.g. a class importable in the worker only
             exc = None
     if exc is None and failure.cls is not None:
         try:
             exc = failure.cls.__new__(failure.cls)
             exc.args = failure.args
             vars(exc).update(failure.state)
-        except Exception:  # noqa: BLE001
+        except Exception:  # noqa: BLE001 - a class that cannot be rebuilt by hand
             exc = None
     if exc is None:
         exc = GrainshapeError(f"{failure.type_name}: {failure.text}")
-    if hasattr(exc, "add_note"):
-        exc.add_note(f"raised in a worker process:\n{failure.remote_traceback.rstrip()}")
+    exc.add_note(f"raised in a worker process:\n{failure.remote_traceback.rstrip()}")
     return exc
 
 
@@ -131,24 +132,25 @@ def _unpack_exception(failure: _Failure) -> BaseException:
 # What runs in the workers (top level, so that it pickles)
 
 
-def _run_chunk(func: Callable, items: Sequence, catch: bool) -> list:
-    """Apply ``func`` to ``items``; failures become :class:`_Failure` (packed for transport)."""
-    out = []
-    for item in items:
-        try:
-            out.append(func(item))
-        except Exception as exc:  # noqa: BLE001 - reported to the caller, never swallowed
-            out.append(_pack_exception(exc))
-            if not catch:
-                break  # the caller raises at this item; the rest of the chunk is not needed
-    return out
-
-
-def _limit_worker_threads() -> None:
-    """Process-pool initializer: one BLAS thread per worker process."""
+def _one_blas_thread():
+    """Context limiting BLAS to one thread (threadpoolctl), in workers and serial runs alike."""
     from threadpoolctl import threadpool_limits
 
-    threadpool_limits(1)
+    return threadpool_limits(limits=1, user_api="blas")
+
+
+def _run_chunk(func: Callable, items: Sequence, catch: bool) -> list:
+    """Apply ``func`` to ``items`` with one BLAS thread; failures become :class:`_Failure`."""
+    out = []
+    with _one_blas_thread():
+        for item in items:
+            try:
+                out.append(func(item))
+            except Exception as exc:  # noqa: BLE001 - reported to the caller, never swallowed
+                out.append(_pack_exception(exc))
+                if not catch:
+                    break  # the caller raises at this item; the rest of the chunk is not needed
+    return out
 
 
 # --------------------------------------------------------------------------------------------
@@ -164,26 +166,16 @@ def _parse_scheduler(scheduler) -> tuple[str, Any]:
     if isinstance(scheduler, str):
         if scheduler == "dask":
             return "dask-local", None
-        if scheduler.startswith("dask:"):
-            address = scheduler[len("dask:"):]
-            if not address.startswith("tcp://") or len(address) <= len("tcp://"):
-                raise ParameterError(
-                    "`scheduler` must be None, 'processes', 'dask' or 'dask:tcp://HOST:PORT', "
-                    f"got {scheduler!r}"
-                )
+        address = scheduler[len("dask:"):] if scheduler.startswith("dask:") else ""
+        if address.startswith("tcp://") and len(address) > len("tcp://"):
             return "dask-address", address
-        raise ParameterError(
-            "`scheduler` must be None, 'processes', 'dask' or 'dask:tcp://HOST:PORT', "
-            f"got {scheduler!r}"
-        )
+        raise ParameterError(f"`scheduler` must be {_SCHEDULERS}, got {scheduler!r}")
     if callable(getattr(scheduler, "submit", None)) and callable(getattr(scheduler, "gather",
                                                                          None)):
         return "dask-client", scheduler
     raise ParameterError(
-        "`scheduler` must be None, 'processes', 'dask', 'dask:tcp://HOST:PORT', a "
-        "concurrent.futures.Executor or a dask.distributed.Client, got "
-        f"{type(scheduler).__name__} {scheduler!r}"
-    )
+        f"`scheduler` must be {_SCHEDULERS}, a concurrent.futures.Executor or a "
+        f"dask.distributed.Client, got {type(scheduler).__name__} {scheduler!r}")
 
 
 class _Sized:
@@ -217,20 +209,20 @@ def map_grains(func: Callable[[Any], Any], items: Iterable, *, jobs: int = 1,
     Parameters
     ----------
     func : callable
-        ``func(item) -> result``. For ``jobs > 1`` with the process pool it must pickle: a
-        function defined at module top level, or a :func:`functools.partial` of one.
+        ``func(item) -> result``. For ``jobs > 1`` it must pickle with cloudpickle (functions,
+        :func:`functools.partial`, lambdas and closures over picklable values do).
     items : iterable
         The work items (paths, meshes, ...). Consumed once, into a list.
     jobs : int, optional
         Number of worker processes. ``1`` (default) runs serially in this process, unless a
         Dask ``scheduler`` is given.
     scheduler : None, str or dask.distributed.Client, optional
-        ``None`` or ``"processes"``: serial for ``jobs=1``, else a process pool of ``jobs``
-        spawned processes. ``"dask"``: a temporary ``LocalCluster(n_workers=jobs,
+        ``None`` or ``"processes"``: serial for ``jobs=1``, else ``jobs`` loky worker processes
+        (joblib), reused across calls. ``"dask"``: a temporary ``LocalCluster(n_workers=jobs,
         threads_per_worker=1, processes=True)`` whose HTTP server takes a free port on
-        127.0.0.1 (never the fixed 8787). ``"dask:tcp://HOST:PORT"``:
-        an existing Dask scheduler. A :class:`concurrent.futures.Executor` (e.g. a process pool
-        kept for several calls) or a ``dask.distributed.Client`` is used as is (not shut down).
+        127.0.0.1 (never the fixed 8787). ``"dask:tcp://HOST:PORT"``: an existing Dask
+        scheduler. A :class:`concurrent.futures.Executor` or a ``dask.distributed.Client`` is
+        used as is (not shut down).
     progress : callable, optional
         Wrapper of an iterable (e.g. ``tqdm.tqdm``); it receives an iterable with ``len`` that
         yields once per finished item, in input order.
@@ -253,7 +245,7 @@ def map_grains(func: Callable[[Any], Any], items: Iterable, *, jobs: int = 1,
     ------
     ParameterError
         Bad ``jobs``, ``scheduler``, ``chunksize``, ``on_error``; ``func`` cannot be pickled for
-        the process pool; no Dask scheduler answers at the given address within
+        the worker processes; no Dask scheduler answers at the given address within
         ``connect_timeout`` seconds.
     """
     if not callable(func):
@@ -274,54 +266,38 @@ def map_grains(func: Callable[[Any], Any], items: Iterable, *, jobs: int = 1,
 
     n_workers = getattr(detail, "_max_workers", None) if kind == "executor" else jobs
     if chunksize is None:
-        per = 4 * (n_workers or jobs)
-        chunksize = max(1, math.ceil(n / per)) if n else 1
+        chunksize = max(1, math.ceil(n / (4 * (n_workers or jobs)))) if n else 1
     bounds = _chunk_bounds(n, chunksize)
+    chunks = [items[a:b] for a, b in bounds]
 
     if kind == "executor":
-        futures = [detail.submit(_run_chunk, func, items[a:b], catch) for a, b in bounds]
+        futures = [detail.submit(_run_chunk, func, chunk, catch) for chunk in chunks]
         try:
             return _collect((f.result() for f in futures), bounds, n, catch, progress)
-        except BaseException:
+        finally:
             for f in futures:
                 f.cancel()
-            raise
-
     if kind == "processes":
-        try:
-            pickle.dumps(func)
-        except Exception as exc:  # noqa: BLE001 - PicklingError, AttributeError, TypeError
-            raise ParameterError(
-                "`func` must be picklable (a top-level function or a functools.partial of one) "
-                f"to run with jobs={jobs} worker processes, got {func!r} ({exc})"
-            ) from exc
-        ctx = multiprocessing.get_context("spawn")
-        with concurrent.futures.ProcessPoolExecutor(
-                max_workers=min(jobs, len(bounds)), mp_context=ctx,
-                initializer=_limit_worker_threads) as pool:
-            futures = [pool.submit(_run_chunk, func, items[a:b], catch) for a, b in bounds]
-            try:
-                return _collect((f.result() for f in futures), bounds, n, catch, progress)
-            except BaseException:
-                for f in futures:
-                    f.cancel()
-                raise
-
-    return _map_dask(func, items, bounds, n, catch, progress, kind, detail, jobs,
+        _check_picklable(func, jobs)
+        return _map_joblib(func, chunks, bounds, n, catch, progress,
+                           backend="loky", n_jobs=min(jobs, len(bounds)),
+                           inner_max_num_threads=1)
+    return _map_dask(func, chunks, bounds, n, catch, progress, kind, detail, jobs,
                      float(connect_timeout))
 
 
-def _one_blas_thread():
-    """Context limiting BLAS to one thread, as in the worker processes (threadpoolctl)."""
-    from threadpoolctl import threadpool_limits
+def _check_picklable(func, jobs: int) -> None:
+    import cloudpickle  # a dependency of joblib, its serializer of functions
 
-    return threadpool_limits(limits=1, user_api="blas")
+    try:
+        cloudpickle.dumps(func)
+    except Exception as exc:  # noqa: BLE001 - PicklingError, TypeError...
+        raise ParameterError(
+            f"`func` must be picklable to run with jobs={jobs} worker processes, got {func!r} "
+            f"({type(exc).__name__}: {exc})") from exc
 
 
 def _map_serial(func, items, catch, progress) -> list:
-    # The per-item work runs with one BLAS thread, like in the worker processes: a BLAS
-    # reduction split over threads sums in another order, and the results must be the same
-    # bytes for any ``jobs`` (and on machines with any number of cores).
     out = []
     iterable = items if progress is None else progress(items)
     with _one_blas_thread():
@@ -355,7 +331,28 @@ def _collect(chunk_results: Iterator[list], bounds, n, catch, progress) -> list:
     return list(iterable)
 
 
-def _map_dask(func, items, bounds, n, catch, progress, kind, detail, jobs, timeout) -> list:
+def _map_joblib(func, chunks, bounds, n, catch, progress, *, backend, n_jobs,
+                **backend_options) -> list:
+    """The chunks on a joblib backend, one task each, results streamed back in order (an
+    error stops the rest: closing joblib's generator aborts the tasks not yet run)."""
+    from joblib import Parallel, delayed, parallel_config
+
+    # max_nbytes=None: arrays are pickled to the workers, not memory-mapped (read-only
+    # np.memmap inputs would reach the work functions instead of ordinary arrays)
+    with parallel_config(backend=backend, n_jobs=n_jobs, max_nbytes=None, **backend_options):
+        results = Parallel(return_as="generator", batch_size=1)(
+            delayed(_run_chunk)(func, chunk, catch) for chunk in chunks)
+        try:
+            return _collect(results, bounds, n, catch, progress)
+        finally:
+            with warnings.catch_warnings():
+                # after the first failure the remaining tasks are cancelled on purpose
+                warnings.filterwarnings("ignore", message=r".*tasks which were still being "
+                                        r"processed by the workers have been cancelled")
+                results.close()
+
+
+def _map_dask(func, chunks, bounds, n, catch, progress, kind, detail, jobs, timeout) -> list:
     import logging
 
     try:
@@ -366,8 +363,7 @@ def _map_dask(func, items, bounds, n, catch, progress, kind, detail, jobs, timeo
         ) from exc
 
     cluster = None
-    client = None
-    own_client = kind != "dask-client"
+    client = detail if kind == "dask-client" else None
     try:
         if kind == "dask-local":
             # dashboard_address=None would still bind Dask's HTTP server to port 8787 (and warn
@@ -383,16 +379,10 @@ def _map_dask(func, items, bounds, n, catch, progress, kind, detail, jobs, timeo
                     f"`scheduler`: no Dask scheduler answered at {detail!r} within "
                     f"{timeout:g} s ({type(exc).__name__}: {exc})"
                 ) from exc
-        else:
-            client = detail
-        futures = [client.submit(_run_chunk, func, items[a:b], catch, pure=False)
-                   for a, b in bounds]
-        try:
-            return _collect((f.result() for f in futures), bounds, n, catch, progress)
-        finally:
-            client.cancel(futures)
+        return _map_joblib(func, chunks, bounds, n, catch, progress, backend="dask",
+                           n_jobs=-1, client=client)
     finally:
-        if own_client and client is not None:
+        if kind != "dask-client" and client is not None:
             client.close()
         if cluster is not None:
             cluster.close()
