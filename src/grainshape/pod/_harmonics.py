@@ -23,7 +23,8 @@ import numpy as np
 from .._files import atomic_write
 from .._params import check_float, check_int
 from ..errors import ParameterError
-from ._model import ShapeModel, _check_radii, _check_weights, _is_dataset
+from ._inputs import _check_radii, _is_dataset, _weights_or_uniform
+from ._model import ShapeModel
 
 __all__ = [
     "real_spherical_harmonics",
@@ -164,7 +165,7 @@ def fit_spherical_harmonics(radii, directions, degree: int, *, weights=None,
     rcond = check_float(rcond, "rcond", low=0.0, high=1.0, low_open=True, high_open=True)
     if weights is None:
         weights = getattr(directions, "weights", None)
-    w = np.full(len(d), 4.0 * np.pi / len(d)) if weights is None else _check_weights(weights, len(d))
+    w = _weights_or_uniform(weights, len(d))
     return _SHSolver(d, w, big_l, rcond).fit(r)
 
 
@@ -325,7 +326,7 @@ def harmonics_comparison(dataset, degrees=range(0, 16), *, directions=None, frac
         radii = _check_radii(dataset, name="dataset")
     w = getattr(ds, "weights", None)
     m = radii.shape[1]
-    w = np.full(m, 4.0 * np.pi / m) if w is None else _check_weights(w, m)
+    w = _weights_or_uniform(w, m)
     try:
         degs = np.array([_check_degree(d, "degrees") for d in degrees], dtype=np.int64)
     except TypeError:

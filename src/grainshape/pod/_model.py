@@ -17,22 +17,19 @@ from __future__ import annotations
 
 import contextlib
 import functools
-import json
 import numbers
 import os
-from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
 
-from .._files import load_archive, save_archive
 from .._params import check_float
-from ..errors import ModelFileError, ParameterError
+from ..errors import ParameterError
+from ._archive import _KIND, read_model, write_model  # noqa: F401 - _KIND: read by generate
+from ._inputs import _check_radii, _is_dataset, _weights_or_uniform
 
 __all__ = ["ShapeModel", "EnergyCurve"]
 
-_KIND = "shape-model"
-_FORMAT_VERSION = 1
 _METHODS = ("auto", "snapshots", "direct")
 # blas_threads="auto": one BLAS thread when G * M * min(G, M) is below this (the 132 x 500 stones are
 # 8.7e6; 1000 x 2000 is 2e9). Measured with benchmarks/bench_row1.py and docs/performance.md:
@@ -77,48 +74,6 @@ class EnergyCurve(NamedTuple):
     k: np.ndarray
     energy: np.ndarray
     error: np.ndarray
-
-
-def _is_dataset(data) -> bool:
-    return hasattr(data, "radii") and hasattr(data, "directions")
-
-
-def _check_radii(radii, *, name: str = "radii", n_directions: int | None = None) -> np.ndarray:
-    """(n, M) float64 copy of ``radii``; a 1-D input is one grain."""
-    try:
-        arr = np.array(radii, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise ParameterError(f"`{name}` must be a numeric (n_grains, n_directions) array, "
-                             f"got {type(radii).__name__} ({exc})") from None
-    if arr.ndim == 1:
-        arr = arr[None, :]
-    if arr.ndim != 2:
-        raise ParameterError(f"`{name}` must be a (n_grains, n_directions) array, got shape {arr.shape}")
-    if n_directions is not None and arr.shape[1] != n_directions:
-        raise ParameterError(f"`{name}` must have {n_directions} directions (columns) like the model, "
-                             f"got shape {arr.shape}")
-    if arr.size == 0:
-        raise ParameterError(f"`{name}` is empty, got shape {arr.shape}")
-    bad = ~np.isfinite(arr)
-    if bad.any():
-        g, m = np.argwhere(bad)[0]
-        raise ParameterError(f"`{name}` must be finite, got {arr[g, m]} for grain {g}, direction {m} "
-                             f"({int(bad.sum())} non-finite values)")
-    return arr
-
-
-def _check_weights(weights, m: int) -> np.ndarray:
-    try:
-        w = np.array(weights, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise ParameterError(f"`weights` must be a numeric (M,) array, got {type(weights).__name__} "
-                             f"({exc})") from None
-    if w.shape != (m,):
-        raise ParameterError(f"`weights` must have shape ({m},) (one per direction), got shape {w.shape}")
-    if not np.all(np.isfinite(w)) or np.any(w <= 0):
-        i = int(np.flatnonzero(~(np.isfinite(w) & (w > 0)))[0])
-        raise ParameterError(f"`weights` must be finite and positive, got {w[i]} at index {i}")
-    return w
 
 
 def _flip_signs(modes: np.ndarray) -> np.ndarray:
@@ -255,7 +210,7 @@ class ShapeModel:
             raise ParameterError(f"`data` must hold at least 2 grains for a POD, got {n_grains}")
         if not names or len(names) != n_grains:
             names = tuple(f"grain_{i:03d}" for i in range(n_grains))
-        w = (np.full(m, 4.0 * np.pi / m) if weights is None else _check_weights(weights, m))
+        w = _weights_or_uniform(weights, m)
 
         # small dense products and factorizations run faster on one BLAS thread (see blas_threads)
         with _blas_limit(self.blas_threads, float(n_grains) * m * min(n_grains, m)):
@@ -596,25 +551,7 @@ class ShapeModel:
         pathlib.Path
         """
         self._check_fitted()
-        arrays = {
-            "mean": self.mean_, "eigenvalues": self.eigenvalues_,
-            "singular_values": self.singular_values_, "modes": self.modes_,
-            "coefficients": self.coefficients_, "weights": self.weights_,
-            "names": np.asarray(self.names_, dtype=str),
-        }
-        meta = {"centered": self.centered, "rank_tol": self.rank_tol, "method": self.method,
-                "unit": self.unit_, "n_grains": self.n_grains_,
-                "provenance": json.loads(json.dumps(self.provenance_, default=_json_default)),
-                "has_directions": self.directions_ is not None}
-        if self.directions_ is not None:
-            ds = self.directions_
-            arrays["dir_directions"] = np.asarray(ds.directions, dtype=np.float64)
-            arrays["dir_faces"] = np.asarray(ds.faces, dtype=np.int64)
-            arrays["dir_weights"] = np.asarray(ds.weights, dtype=np.float64)
-            meta["dir_kind"] = str(getattr(ds, "kind", ""))
-            meta["dir_params"] = json.loads(json.dumps(dict(getattr(ds, "params", {}) or {}),
-                                                       default=_json_default))
-        return save_archive(path, kind=_KIND, format_version=_FORMAT_VERSION, arrays=arrays, meta=meta)
+        return write_model(self, path)
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> ShapeModel:
@@ -626,73 +563,4 @@ class ShapeModel:
             Missing, truncated or corrupt file, a file that is not a grainshape shape model, a newer
             format version, or arrays that do not fit together.
         """
-        arrays, meta, _ = load_archive(path, kind=_KIND, max_version=_FORMAT_VERSION,
-                                       finite=True)
-        need = ["mean", "eigenvalues", "singular_values", "modes", "coefficients", "weights", "names"]
-        if meta.get("has_directions"):
-            need += ["dir_directions", "dir_faces", "dir_weights"]
-        missing = [n for n in need if n not in arrays]
-        if missing:
-            raise ModelFileError(path, f"shape model file lacks the arrays {missing}")
-        try:
-            model = cls(centered=bool(meta["centered"]), rank_tol=float(meta["rank_tol"]),
-                        method=str(meta["method"]))
-            mean, lam, s = arrays["mean"], arrays["eigenvalues"], arrays["singular_values"]
-            modes, coeffs, w = arrays["modes"], arrays["coefficients"], arrays["weights"]
-            names = tuple(str(n) for n in arrays["names"])
-            k, m = modes.shape
-            g = int(meta["n_grains"])
-            ok = (mean.shape == (m,) and lam.shape == (k,) and s.shape == (k,) and w.shape == (m,)
-                  and coeffs.shape == (g, k) and len(names) == g and k >= 1
-                  and all(a.dtype == np.float64 for a in (mean, lam, s, modes, coeffs, w))
-                  and np.all(np.isfinite(modes)) and np.all(w > 0) and np.all(lam > 0))
-        except (KeyError, TypeError, ValueError, ParameterError) as exc:
-            raise ModelFileError(path, f"shape model file has invalid contents ({exc})") from None
-        if not ok:
-            raise ModelFileError(path, "shape model file has arrays of inconsistent shapes or values")
-        directions = None
-        if meta.get("has_directions"):
-            directions = _make_direction_set(path, arrays, meta, m)
-        model.mean_, model.eigenvalues_, model.singular_values_ = mean, lam, s
-        model.modes_, model.coefficients_, model.weights_ = modes, coeffs, w
-        model.directions_, model.unit_, model.names_ = directions, str(meta.get("unit", "")), names
-        model.n_grains_ = g
-        model.provenance_ = dict(meta.get("provenance") or {})
-        model._set_tail()
-        return model
-
-
-def _json_default(obj):
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, os.PathLike):
-        return os.fspath(obj)
-    if isinstance(obj, set | frozenset | Sequence):
-        return list(obj)
-    return str(obj)
-
-
-def _make_direction_set(path, arrays, meta, m: int):
-    d, f, w = arrays["dir_directions"], arrays["dir_faces"], arrays["dir_weights"]
-    if d.shape != (m, 3) or w.shape != (m,) or f.ndim != 2 or f.shape[1] != 3:
-        raise ModelFileError(path, f"shape model file has a direction set of inconsistent shape "
-                                   f"(directions {d.shape}, weights {w.shape}, faces {f.shape}) "
-                                   f"for {m} directions")
-    from ..sphere import DirectionSet
-
-    try:
-        ds = DirectionSet(directions=d, faces=f, weights=w, kind=str(meta.get("dir_kind", "")),
-                          params=dict(meta.get("dir_params") or {}))
-    except (TypeError, ValueError) as exc:
-        raise ModelFileError(path, f"shape model file has an invalid direction set ({exc})") from None
-    if not np.array_equal(ds.directions, d):
-        # DirectionSet renormalises its vectors, which can move already-unit vectors by one ulp;
-        # keep the saved bits so that a loaded model reproduces the saved one exactly.
-        if np.abs(ds.directions - d).max() > 1e-12:
-            raise ModelFileError(path, "shape model file has directions that are not unit vectors")
-        exact = np.array(d, dtype=np.float64)
-        exact.setflags(write=False)
-        object.__setattr__(ds, "directions", exact)
-    return ds
+        return read_model(cls, path)

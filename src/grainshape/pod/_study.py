@@ -26,7 +26,8 @@ import numpy as np
 from .._files import atomic_write
 from .._params import check_float, check_int
 from ..errors import ParameterError
-from ._model import ShapeModel, _check_radii, _check_weights, _is_dataset
+from ._inputs import _check_radii, _is_dataset, _weights_or_uniform
+from ._model import ShapeModel
 
 __all__ = ["reconstruction_study", "ReconstructionStudy", "heldout_study", "HeldoutStudy"]
 
@@ -476,7 +477,7 @@ def heldout_study(dataset, *, fraction: float = 2 / 3, rng=0, ks=None, centered:
     else:
         radii = _check_radii(dataset, name="dataset")
     m = radii.shape[1]
-    w = np.full(m, 4.0 * np.pi / m) if weights is None else _check_weights(weights, m)
+    w = _weights_or_uniform(weights, m)
     train, test = _split(len(radii), fraction, rng)
     model = ShapeModel(centered=centered).fit(radii[train], w)
     k = np.arange(model.n_modes + 1) if ks is None else model._check_k(ks, name="ks")
