@@ -9,7 +9,8 @@ import pytest
 
 from grainshape.cli import main
 from grainshape.export import compas_lmgc90_version, packing_measures, settle_lmgc90
-from grainshape.export._lmgc90_settle import _ALERT, _layout
+from grainshape.export._lmgc90_scene import _layout
+from grainshape.export._lmgc90_settle import _ALERT
 
 GRADING = "sieve_mm,passing_percent\n22.4,0\n31.5,12\n40,45\n50,88\n63,100\n"
 
