@@ -43,18 +43,9 @@ from ..errors import ParameterError
 from ..units import mm_per
 from ._sieve import sieve_size
 
-__all__ = [
-    "Descriptor",
-    "Measures",
-    "DESCRIPTORS",
-    "register_descriptor",
-    "descriptor_names",
-    "property_columns",
-    "ks_descriptors",
-    "summary_descriptors",
-    "dependence_descriptors",
-    "optional_descriptors",
-]
+__all__ = ["Descriptor", "Measures", "DESCRIPTORS", "register_descriptor", "descriptor_names",
+           "property_columns", "ks_descriptors", "summary_descriptors", "dependence_descriptors",
+           "optional_descriptors"]
 
 #: Where a descriptor can be computed.
 SOURCES = ("mesh", "radial", "sampling")

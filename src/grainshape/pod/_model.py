@@ -253,15 +253,10 @@ class ShapeModel:
             coefficients = ((radii - mean) * w) @ modes.T
         denom = n_grains - 1 if self.centered else n_grains
 
-        self.mean_ = mean
-        self.singular_values_ = s
-        self.eigenvalues_ = s**2 / denom
-        self.modes_ = modes
-        self.coefficients_ = coefficients
-        self.weights_ = w
-        self.directions_ = directions
-        self.unit_ = unit
-        self.names_ = names
+        # the fitted state (the same attributes read_model restores from a file)
+        self.mean_, self.singular_values_, self.eigenvalues_ = mean, s, s**2 / denom
+        self.modes_, self.coefficients_, self.weights_ = modes, coefficients, w
+        self.directions_, self.unit_, self.names_ = directions, unit, names
         self.n_grains_ = n_grains
         self.provenance_ = {**provenance,
                             "shape_model": {"centered": self.centered, "method": method,
@@ -332,19 +327,9 @@ class ShapeModel:
         return float(out) if out.ndim == 0 else out
 
     def energy(self, k):
-        """POD energy ``1 - error(k)``: the share of the variance captured by the first ``k`` modes.
-
-        Parameters
-        ----------
-        k : int or array_like of int
-            Numbers of kept modes, each in ``0..K``.
-
-        Returns
-        -------
-        float or float64 array of the shape of ``k``
-        """
-        err = self.error(k)
-        return 1.0 - err
+        """POD energy ``1 - error(k)``: the share of the variance captured by the first ``k``
+        modes (``k`` and the result as in :meth:`error`; ``energy(0) = 0``, increasing)."""
+        return 1.0 - self.error(k)
 
     def energy_curve(self) -> EnergyCurve:
         """``EnergyCurve(k, energy, error)``: three (K,) arrays for ``k = 1..K``."""
