@@ -114,3 +114,21 @@ def test_the_scan_size_check_knows_every_unit():
     assert "implausible" in plausible_size_warning(3.0, "nm")        # 3 nm is no grain
     assert "implausible" in plausible_size_warning(30.0, "ft")       # 9 m neither
     assert plausible_size_warning(3.0, "furlong") == ""              # unknown: no check
+
+
+def test_grainshape_sieve_reads_inches_from_the_file_header(tmp_path, capsys):
+    import csv
+
+    from grainshape.cli import main
+
+    folder = tmp_path / "grains"
+    folder.mkdir()
+    for i, dims in enumerate([(2.0, 3.0, 4.0), (1.0, 1.5, 2.5)]):
+        write_mesh(_box(*dims, "in").with_(name=f"box{i}"), folder / f"box{i}.ply")
+    assert main(["sieve", str(folder), "--output", str(tmp_path / "out"), "-q"]) == 0
+    assert capsys.readouterr().err == ""
+    with open(tmp_path / "out" / "sieve_sizes.csv", newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    # the middle dimension of a box, in mm: 3 in and 1.5 in
+    assert [float(r["sieve_size_mm"]) for r in rows] == pytest.approx([76.2, 38.1], rel=1e-6)
+    assert float(rows[0]["volume_mm3"]) == pytest.approx(24.0 * 25.4 ** 3, rel=1e-12)
