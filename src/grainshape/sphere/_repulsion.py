@@ -150,10 +150,11 @@ def _relax(x: np.ndarray, iterations: int) -> tuple[np.ndarray, int]:
 
 
 def _random_rotation(rng: np.random.Generator) -> np.ndarray:
+    """A uniformly random rotation: the Q of a Gaussian matrix's QR with the signs of R's
+    diagonal taken out (Haar measure), its first column turned for a determinant of +1."""
     q, r = np.linalg.qr(rng.normal(size=(3, 3)))
-    q = q * np.sign(np.diag(r))
-    if np.linalg.det(q) < 0:
-        q[:, 0] = -q[:, 0]
+    q *= np.sign(np.diag(r))
+    q[:, 0] *= np.sign(np.linalg.det(q))
     return q
 
 
