@@ -79,7 +79,7 @@ def check_int(value, name: str, *, low: int | None = None, high: int | None = No
     if not ok:
         tail = " or None" if none else ""
         raise ParameterError(f"`{name}` must be an integer{_int_range(low, high)}{what}{tail}, "
-                             f"got {_shown(value)}")
+                             f"got {_shown(value)}", parameter=name)
     return int(value)
 
 
@@ -136,7 +136,7 @@ def check_float(value, name: str, *, low: float | None = None, high: float | Non
         tail = " or None" if none else ""
         raise ParameterError(f"`{name}` must be {kind}"
                              f"{_float_range(low, high, low_open, high_open)}{what}{tail}, "
-                             f"got {_shown(value)}")
+                             f"got {_shown(value)}", parameter=name)
     return x
 
 
@@ -153,7 +153,7 @@ def check_choice(value, name: str, choices: Iterable[str], *, none: bool = False
         return None
     if not isinstance(value, str) or value not in choices:
         listed = ", ".join(repr(c) for c in choices) + (" or None" if none else "")
-        raise ParameterError(f"`{name}` must be one of {listed}, got {value!r}")
+        raise ParameterError(f"`{name}` must be one of {listed}, got {value!r}", parameter=name)
     return value
 
 
@@ -185,10 +185,11 @@ def check_array(values, name: str, *, ndim: int, shape: str | None = None,
         arr = np.asarray(values, dtype=np.float64)
     except (TypeError, ValueError) as exc:
         raise ParameterError(f"`{name}` must be a {want} array of numbers, got "
-                             f"{type(values).__name__}") from exc
+                             f"{type(values).__name__}", parameter=name) from exc
     if arr.ndim != ndim:
-        raise ParameterError(f"`{name}` must be a {want} array, got shape {arr.shape}")
+        raise ParameterError(f"`{name}` must be a {want} array, got shape {arr.shape}",
+                             parameter=name)
     if finite and not np.isfinite(arr).all():
         raise ParameterError(f"`{name}` must be finite, got {np.count_nonzero(~np.isfinite(arr))} "
-                             "NaN or infinite values")
+                             "NaN or infinite values", parameter=name)
     return arr
