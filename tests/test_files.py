@@ -150,7 +150,7 @@ def test_write_json_is_strict(tmp_path):
 
 def test_validation_report_json_is_strict(tmp_path):
     """ValidationReport.to_json writes NaN p-values (degenerate samples) as null."""
-    import grainshape.validate._report as rep
+    import grainshape.validate._results as rep
 
     class Fake:
         def to_dict(self):

@@ -25,17 +25,9 @@ from ._ks import (
     ks_table,
     read_property_csv,
 )
-from ._report import (
-    DEFAULT_SIZES,
-    DEFAULT_VARIANTS,
-    VARIANT_OPTIONS,
-    HeldoutCheck,
-    ValidationReport,
-    VariantScore,
-    validation_study,
-    variant_name,
-)
+from ._results import HeldoutCheck, ValidationReport, VariantScore, variant_name
 from ._select import AUTO_CANDIDATES, Selection, select_generator
+from ._study import DEFAULT_SIZES, DEFAULT_VARIANTS, VARIANT_OPTIONS, validation_study
 
 __all__ = [
     "ks_table",

@@ -69,7 +69,7 @@ def _calibrated(options: dict) -> tuple[str, ...]:
 
 
 def _name(options: dict) -> str:
-    from ._report import variant_name
+    from ._results import variant_name
 
     return variant_name("gaussian", "exact", options).replace("gaussian/exact", "").strip(" []") \
         or "paper"
