@@ -10,6 +10,8 @@
   (:func:`stream_blocks`: blocks of ``STREAM_BLOCK`` grains on spawned seeds), the same in the
   library, ``grainshape generate`` and the report; ``meshes``, ``save`` / ``load``;
   :func:`open_generator` accepts a generator file or a shape-model file.
+* :func:`resolve_preset` -- a preset name (calibrated, paper, recommended, auto) -> generator
+  options, the one meaning of ``--preset`` in every command (``_presets``).
 """
 
 from ._copulas import (
@@ -38,6 +40,7 @@ from ._generator import (
     stream_blocks,
 )
 from ._marginals import MARGINAL_KINDS, EmpiricalMarginal
+from ._presets import DEFAULT_PRESET, PRESET_NAMES, Preset, options_text, resolve_preset
 
 __all__ = [
     "EmpiricalMarginal",
@@ -63,4 +66,9 @@ __all__ = [
     "BATCH",
     "NORMALIZE_OPTIONS",
     "TRANSFORMS",
+    "resolve_preset",
+    "Preset",
+    "PRESET_NAMES",
+    "DEFAULT_PRESET",
+    "options_text",
 ]

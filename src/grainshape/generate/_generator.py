@@ -56,8 +56,11 @@ block ``i`` (grains ``1000 i ...``) is drawn from ``numpy.random.default_rng(chi
 ``n`` grains of the stream and a prefix of ``sample(n2, seed)`` for ``n2 > n``;
 ``sample_iter(n, seed, chunk=c)`` yields the same grains cut into pieces of ``c``, whatever ``c``;
 ``sample_block(block)`` draws one block anywhere (``grainshape generate --jobs N`` runs the blocks
-on N processes), so ``sample(n, s)`` equals ``grainshape generate --count n --seed s`` for any
-``--jobs``. Memory stays bounded by one piece plus one block.
+on N processes), so ``sample(n, s)`` of the generator that ``grainshape generate`` fits (the
+one it saves as generator.npz) equals ``grainshape generate --count n --seed s`` for any
+``--jobs``: for ``GrainGenerator().fit(model)`` that is ``--preset paper`` on the analysis
+folder of ``model``; the command's default preset is ``calibrated`` (README, "Library").
+Memory stays bounded by one piece plus one block.
 """
 
 from __future__ import annotations
@@ -642,7 +645,8 @@ class GrainGenerator:
         -------
         GeneratedGrains
             ``radii (n, M)``, ``coefficients (n, k)``, rejection rate, seed information.
-            ``sample(n, s)`` is ``grainshape generate --count n --seed s``, grain for grain.
+            ``sample(n, s)`` is ``grainshape generate --count n --seed s`` of the same
+            generator (the same options and model), grain for grain.
         """
         self._check_fitted()
         n = check_int(n, "n", low=1)

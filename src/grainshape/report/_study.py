@@ -38,7 +38,8 @@ _MAX_ROWS = 40
 
 
 def generator_text(settings: Mapping) -> str:
-    """One sentence on how the virtual grains were generated, from ``GrainGenerator.settings``."""
+    """How the virtual grains were generated, from ``GrainGenerator.settings``: one sentence,
+    then every option of the generator (the calibration included)."""
     copula = settings.get("copula", "gaussian")
     marginal = settings.get("marginal", "exact")
     if copula == "normal":
@@ -60,8 +61,15 @@ def generator_text(settings: Mapping) -> str:
     modes = settings.get("n_modes")
     if modes is not None:
         extra.append(f"{int(modes)} modes")
+    names = settings.get("calibrate")
+    if names:
+        extra.append("candidates kept by the descriptor calibration of "
+                     f"{' and '.join(names)} on the analysed grains' exact descriptors "
+                     "(a density ratio, docs/generator.md)")
     tail = f" ({'; '.join(extra)})" if extra else ""
-    return f"Generated grains from {law}{tail}."
+    from ..generate._presets import options_text
+
+    return f"Generated grains from {law}{tail}. Every option: {options_text(settings)}."
 
 
 def property_summary(table: Mapping[str, np.ndarray],
