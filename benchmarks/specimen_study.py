@@ -29,7 +29,7 @@ import time
 import numpy as np
 from scipy.stats import ks_2samp
 
-from grainshape import workflow
+from grainshape import commands
 from grainshape.datasets import stones
 from grainshape.export import clump_spheres
 from grainshape.generate import RECOMMENDED_OPTIONS, GrainGenerator
@@ -135,7 +135,7 @@ def main():
     ap.add_argument("--per-class", action="store_true")
     args = ap.parse_args()
     real = stones()
-    analysis = workflow.analyze(real, compare=False)
+    analysis = commands.analyze(real, compare=False)
     if args.taus:
         taus(analysis, args.taus)
         return

@@ -10,6 +10,7 @@ import pytest
 
 from grainshape.cli import build_parser, format_table, main
 from grainshape.datasets import write_stones
+from grainshape.errors import ParameterError
 
 COMMANDS = ("analyze", "generate", "validate", "export", "report", "demo")
 PROPERTY_HEADER = ["name", "volume", "area", "mean_radius", "equivalent_diameter", "elongation",
@@ -428,10 +429,10 @@ def test_generate_basic_properties(study, tmp_path):
 
 def test_library_errors_name_parameters_the_command_line_names_options(study, tmp_path, capsys):
     """The library says `fmt`='none'; the command line says --format none."""
-    from grainshape import ParameterError, workflow
+    from grainshape import ParameterError, commands
 
     with pytest.raises(ParameterError, match="use `fmt`='none'"):
-        workflow.generate(study, count=200_000, fmt="yade", output=tmp_path / "lib")
+        commands.generate(study, count=200_000, fmt="yade", output=tmp_path / "lib")
     assert main(["generate", str(study), "--count", "200000", "--format", "yade", "--output",
                  str(tmp_path / "g")]) == 2
     err = capsys.readouterr().err
@@ -478,3 +479,53 @@ def test_validate_with_angularity_originals_first(scans, tmp_path, capsys):
     assert main(["validate", str(plain), "--generated", str(gen), "--output",
                  str(tmp_path / "v3"), "--angularity"]) == 2
     assert "grainshape analyze --angularity" in capsys.readouterr().err
+
+
+def test_what_the_library_calls_equal(study, tmp_path):
+    """README, "Library": `GrainGenerator().fit(model).sample(n, rng=s)` are the grains of
+    `generate --preset paper --seed s`; the bare command is the calibrated preset,
+    `commands.default_generator(model, dataset)`."""
+    from grainshape import commands, generate
+    from grainshape.geometry import radial_properties
+    from grainshape.pod import ShapeModel
+    from grainshape.radial import RadialDataset
+
+    model = ShapeModel.load(study / "model.npz")
+    dataset = RadialDataset.load(study / "radial_dataset.npz")
+    libraries = {
+        "paper": generate.GrainGenerator().fit(model),
+        "default": generate.GrainGenerator(**generate.CALIBRATED_OPTIONS).fit(
+            model, reference=dataset.properties),
+        "commands.default_generator": commands.default_generator(model, dataset)}
+    for name, extra in (("paper", ["--preset", "paper"]), ("default", []),
+                        ("commands.default_generator", [])):
+        out = tmp_path / name.replace(".", "_")
+        assert main(["generate", str(study), "--count", "25", "--seed", "42", "--format", "none",
+                     "--output", str(out), "-q", *extra]) == 0
+        grains = libraries[name].sample(25, rng=42)
+        volume = radial_properties(grains.radii, model.directions_).table()["volume"]
+        written = np.array([float(r["volume"]) for r in _csv(out / "properties.csv")])
+        np.testing.assert_allclose(written, volume, rtol=1e-12, err_msg=name)
+    paper = np.array([float(r["volume"]) for r in _csv(tmp_path / "paper" / "properties.csv")])
+    assert not np.allclose(paper, written)       # the default is not the paper's method
+    # the one meaning of every preset: resolve_preset, the calibration included
+    assert generate.resolve_preset("calibrated").options == dict(generate.CALIBRATED_OPTIONS)
+    assert generate.resolve_preset("paper").options == {}
+    few = generate.resolve_preset("calibrated", n_grains=3)
+    assert "calibrate" not in few.options and "needs at least 4" in few.notes[0]
+    with pytest.raises(ParameterError, match="`preset` auto"):
+        generate.resolve_preset("auto")
+
+
+def test_preset_of_validate_applies_to_the_study_only(study, tmp_path, capsys):
+    """`validate --generated` compares given grains: --preset is refused there, not ignored."""
+    gen = tmp_path / "gen"
+    assert main(["generate", str(study), "--count", "10", "--format", "none", "--output",
+                 str(gen), "-q"]) == 0
+    code = main(["validate", str(study), "--generated", str(gen), "--preset", "paper",
+                 "--output", str(tmp_path / "v"), "-q"])
+    assert code == 2 and not (tmp_path / "v").exists()
+    assert "--preset" in capsys.readouterr().err
+    assert main(["validate", str(study), "--generated", str(gen), "--output",
+                 str(tmp_path / "v"), "-q"]) == 0
+    assert "preset" not in (tmp_path / "v" / "grainshape-config.toml").read_text()

@@ -7,7 +7,7 @@ import csv
 import numpy as np
 import pytest
 
-from grainshape import ParameterError, workflow
+from grainshape import ParameterError, commands
 from grainshape.datasets import stones
 from grainshape.geometry import (
     DESCRIPTORS,
@@ -82,18 +82,18 @@ def test_extra_descriptor_in_geometry_tables(extra, unit_sphere, cube):
 def test_extra_descriptor_flows_into_files_and_ks_tables(extra, tmp_path):
     """One registry entry reaches properties.csv (real and generated), the reconstruction
     study, the KS validation and the printed summary, without another edit."""
-    analysis = workflow.analyze(stones()[:6], directions=100, compare=False)
-    files = workflow.write_analysis(analysis, tmp_path / "a")
+    analysis = commands.analyze(stones()[:6], directions=100, compare=False)
+    files = commands.write_analysis(analysis, tmp_path / "a")
     rows = _rows(files["properties.csv"])
     assert rows[0][-1] == "compactness" and len(rows) == 7
     sph = np.array([float(x) for x in (row[rows[0].index("sphericity")] for row in rows[1:])])
     np.testing.assert_allclose([float(row[-1]) for row in rows[1:]], sph ** 3, rtol=1e-12)
     assert "compactness" in analysis.study.descriptors
-    gen = workflow.generate(files["model.npz"], count=40, seed=1, output=tmp_path / "g",
+    gen = commands.generate(files["model.npz"], count=40, seed=1, output=tmp_path / "g",
                             fmt="none")
     assert _rows(gen.files["properties.csv"])[0][-1] == "compactness"
-    assert [r[0] for r in workflow.property_summary(gen.table)][-1] == "compactness"
-    val = workflow.validate(tmp_path / "a", generated=tmp_path / "g", output=tmp_path / "v")
+    assert [r[0] for r in commands.property_summary(gen.table)][-1] == "compactness"
+    val = commands.validate(tmp_path / "a", generated=tmp_path / "g", output=tmp_path / "v")
     ks = _rows(val.files["validation.csv"])
     assert [r[1] for r in ks[1:] if r[0] == "real radial meshes"][-1] == "compactness"
     assert [r[1] for r in ks[1:] if r[0] == "real original meshes"][-1] == "compactness"
@@ -165,10 +165,10 @@ def test_opt_in_descriptors_flow_into_the_specimen_csv(opt_in, tmp_path):
     """The specimen's properties.csv: the default columns, then the registry's mass (kg) and
     sieve_size (mm), then unit; another opt-in descriptor stays out of it and of the
     analysis' properties.csv."""
-    from grainshape.specimen import specimen
+    from grainshape.commands import specimen
 
-    analysis = workflow.analyze(stones()[:6], directions=100, compare=False)
-    files = workflow.write_analysis(analysis, tmp_path / "a")
+    analysis = commands.analyze(stones()[:6], directions=100, compare=False)
+    files = commands.write_analysis(analysis, tmp_path / "a")
     assert "vertex_count" not in _rows(files["properties.csv"])[0]
     grading = tmp_path / "g.csv"
     grading.write_text("sieve_mm,passing_percent\n31.5,0\n40,40\n50,100\n")

@@ -33,7 +33,7 @@ from .errors import ModelFileError, OutputError
 
 __all__ = ["atomic_write", "save_archive", "load_archive", "archive_kind", "ensure_output_dir",
            "output_folder", "OutputFolder", "MANIFEST_NAME", "read_manifest", "json_text",
-           "write_json", "destination_of"]
+           "write_json", "destination_of", "result_folder"]
 
 _MAGIC = "grainshape"
 
@@ -457,9 +457,11 @@ def _check_destination(target: Path, kind: str, overwrite: bool, inputs) -> None
     if found is None:
         raise OutputError(target, f"holds {len(entries)} file(s) that are not a grainshape result "
                                   f"(no {MANIFEST_NAME}); choose a new or empty folder, or "
-                                  "`overwrite` to replace its content")
+                                  "`overwrite` to replace its content",
+                          mentions={"overwrite": None})
     raise OutputError(target, f"holds a grainshape {found} result, not a {kind}; choose another "
-                              "folder, or `overwrite` to replace it")
+                              "folder, or `overwrite` to replace it",
+                          mentions={"overwrite": None})
 
 
 def _clean_leftovers(target: Path) -> None:
@@ -587,3 +589,20 @@ def output_folder(path: str | os.PathLike, kind: str, *, overwrite: bool = False
     finally:
         if lock is not None:
             lock.release()
+
+
+@contextlib.contextmanager
+def result_folder(path: str | os.PathLike, kind: str, *, transactional: bool = True,
+                  overwrite: bool = False, inputs=()) -> Iterator[Path]:
+    """The folder a library function writes a whole result into.
+
+    ``transactional=True``: the staging folder of :func:`output_folder` (the same rules, the
+    complete result or nothing). ``transactional=False``: ``path`` itself, created if needed,
+    for a caller that already writes into a staging folder of :func:`output_folder` (the
+    command line wraps every command in one).
+    """
+    if not transactional:
+        yield ensure_output_dir(path)
+        return
+    with output_folder(path, kind, overwrite=overwrite, inputs=inputs) as out:
+        yield out.path

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from grainshape.cli import main
+from grainshape.commands import default_generator
 from grainshape.generate import STREAM_BLOCK, GrainGenerator, stream_blocks
 from grainshape.geometry import radial_properties
-from grainshape.workflow import default_generator
 
 
 def _column(path, name):
@@ -28,7 +28,7 @@ def model_file(synthetic_model, tmp_path_factory):
 @pytest.mark.parametrize("jobs", [1, 2])
 def test_sample_equals_generate_command(synthetic_model, model_file, tmp_path, jobs):
     """``sample(10_000, rng=1)`` of the command line's default generator
-    (``workflow.default_generator``: calibrated, here on the training grains' radial meshes, as
+    (``commands.default_generator``: calibrated, here on the training grains' radial meshes, as
     a model file has no analysed scans beside it) is ``grainshape generate --count 10000 --seed
     1``, grain for grain, for any ``--jobs``."""
     n = 10_000
@@ -74,10 +74,10 @@ def test_stream_is_the_blocks_of_spawned_seeds(synthetic_model):
 
 def test_report_regenerates_the_stream(synthetic_model):
     """The report's generated sample (``count`` grains of ``seed``) is the same stream."""
-    from grainshape import workflow
+    from grainshape import commands
 
     gen = GrainGenerator().fit(synthetic_model)
-    table, meshes = workflow._generated_sample(gen, count=50, seed=6, n_meshes=3)
+    table, meshes = commands.generated_sample(gen, count=50, seed=6, n_meshes=3)
     grains = GrainGenerator().fit(synthetic_model).sample(50, rng=6)
     np.testing.assert_array_equal(
         table["volume"], radial_properties(grains.radii, synthetic_model.directions_).volume)
@@ -88,20 +88,20 @@ def test_report_regenerates_the_stream(synthetic_model):
 def test_report_describes_the_generator_that_was_run(tmp_path):
     """With --format none the report shows grains of the generator that made the set (its
     copula named), not of a default one; in memory (demo) and from the folders alike."""
-    from grainshape import workflow
+    from grainshape import commands
     from grainshape.datasets import stones
 
-    analysis = workflow.analyze(stones()[:8], directions=100, compare=False)
-    workflow.write_analysis(analysis, tmp_path / "a")
-    generation = workflow.generate(tmp_path / "a" / "model.npz", count=60, seed=4,
+    analysis = commands.analyze(stones()[:8], directions=100, compare=False)
+    commands.write_analysis(analysis, tmp_path / "a")
+    generation = commands.generate(tmp_path / "a" / "model.npz", count=60, seed=4,
                                    output=tmp_path / "g", fmt="none",
                                    options={"copula": "student-t", "marginal": "interpolated"})
     first = generation.generator.meshes(generation.generator.sample(8, 4))
     for kwargs in ({"analysis": analysis, "generation": generation},
                    {"generated": tmp_path / "g"}):
-        html = workflow.report(tmp_path / "a", output=tmp_path / "r.html", **kwargs).read_text()
+        html = commands.report(tmp_path / "a", output=tmp_path / "r.html", **kwargs).read_text()
         assert "a Student-t copula" in html and "interpolated empirical marginals" in html
         assert "Gaussian copula" not in html
     # the gallery shows the first grains of that generator's stream for the seed of the run
-    table, meshes = workflow._generated_sample(generation.generator, count=0, seed=4, n_meshes=8)
+    table, meshes = commands.generated_sample(generation.generator, count=0, seed=4, n_meshes=8)
     np.testing.assert_array_equal(meshes[7].vertices, first[7].vertices)

@@ -10,7 +10,7 @@ import re
 import numpy as np
 import pytest
 
-from grainshape import workflow
+from grainshape import commands
 from grainshape.validate import compare_sets
 
 
@@ -32,11 +32,11 @@ def run(tmp_path_factory):
 
     tmp = tmp_path_factory.mktemp("study-report")
     originals = list(stones())[:10]
-    analysis = workflow.analyze(originals, directions=100, compare=False)
-    workflow.write_analysis(analysis, tmp / "a")
-    generation = workflow.generate(tmp / "a" / "model.npz", count=60, seed=4,
+    analysis = commands.analyze(originals, directions=100, compare=False)
+    commands.write_analysis(analysis, tmp / "a")
+    generation = commands.generate(tmp / "a" / "model.npz", count=60, seed=4,
                                    output=tmp / "g", fmt="none")
-    path = workflow.report(tmp / "a", output=tmp / "a" / "report.html", analysis=analysis,
+    path = commands.report(tmp / "a", output=tmp / "a" / "report.html", analysis=analysis,
                            generation=generation, originals=originals, angularity=12, dem=20)
     return analysis, generation, path
 

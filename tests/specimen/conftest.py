@@ -1,6 +1,6 @@
 import pytest
 
-from grainshape import workflow
+from grainshape import commands
 from grainshape.datasets import stones
 
 
@@ -8,6 +8,6 @@ from grainshape.datasets import stones
 def small_study(tmp_path_factory):
     """An analysis folder of 24 embedded stones on 200 directions (small, quick)."""
     folder = tmp_path_factory.mktemp("study")
-    analysis = workflow.analyze(stones()[:24], directions=200, compare=False)
-    workflow.write_analysis(analysis, folder)
+    analysis = commands.analyze(stones()[:24], directions=200, compare=False)
+    commands.write_analysis(analysis, folder)
     return folder

@@ -8,12 +8,13 @@ import numpy as np
 import pytest
 
 from grainshape.cli import main
+from grainshape.commands import specimen
 from grainshape.errors import ParameterError
 from grainshape.export import rigid_bodies
 from grainshape.geometry import mass_properties
 from grainshape.io import load_grains
 from grainshape.mesh import TriangleMesh
-from grainshape.specimen import grading_of, passing_percent, sieve_size, specimen
+from grainshape.specimen import grading_of, passing_percent, sieve_size
 
 GRADING = "sieve_mm,passing_percent\n22.4,0\n31.5,12\n40,45\n50,88\n63,100\n"
 

@@ -7,10 +7,11 @@
   curves (``sieve_mm,passing_percent`` CSV files).
 * :func:`shape_indices` - flakiness index (EN 933-3), shape index (EN 933-4), Zingg classes,
   share of grains 100 mm or longer.
-* :func:`sieve_analysis`, :func:`write_sieve_analysis` - ``grainshape sieve``.
-* :func:`draw_specimen`, :func:`specimen` - grains to a grading curve by mass (``grainshape
-  specimen``), with rigid-body data and DEM exports; shapes per size class drawn conditionally
-  on relative size (:func:`relative_size`, :func:`relative_classes`) or independently.
+* :func:`draw_specimen` - grains to a grading curve by mass; shapes per size class drawn
+  conditionally on relative size (:func:`relative_size`, :func:`relative_classes`) or
+  independently. The ``grainshape sieve`` and ``grainshape specimen`` runs (files, DEM exports,
+  rigid-body data) are :func:`grainshape.commands.sieve_analysis` and
+  :func:`grainshape.commands.specimen`.
 
 User documentation: docs/dem.md.
 """
@@ -25,16 +26,6 @@ from ._grading import (
     unit_to_mm,
 )
 from ._indices import FLAKINESS_SIEVES_MM, ZINGG_CLASSES, shape_indices
-from ._run import (
-    SPECIMEN_FORMATS,
-    SieveAnalysis,
-    SpecimenRun,
-    read_grain_set,
-    sieve_analysis,
-    specimen,
-    staged_output,
-    write_sieve_analysis,
-)
 from ._sieve import caliper_dimensions, sieve_size, sieve_sizes
 from ._specimen import SHAPE_MODES, Specimen, draw_specimen, relative_classes, relative_size
 
@@ -49,19 +40,11 @@ __all__ = [
     "unit_to_mm",
     "DEFAULT_SIEVES_MM",
     "PRESETS",
-    "SieveAnalysis",
-    "sieve_analysis",
-    "write_sieve_analysis",
-    "read_grain_set",
-    "staged_output",
     "Specimen",
     "draw_specimen",
     "SHAPE_MODES",
     "relative_size",
     "relative_classes",
-    "specimen",
-    "SpecimenRun",
-    "SPECIMEN_FORMATS",
     "shape_indices",
     "FLAKINESS_SIEVES_MM",
     "ZINGG_CLASSES",
