@@ -1,18 +1,16 @@
 """Safe output and versioned archive files, shared by every module that writes to disk.
 
-* :func:`atomic_write` writes to a temporary file in the destination folder and renames it into
-  place only when the whole content was written, so no half-written output is ever left behind.
-* :func:`save_archive` / :func:`load_archive` store named numpy arrays plus a JSON header with a
-  ``kind`` and a ``format_version`` in one ``.npz`` file. Loading checks both and raises
-  :class:`~grainshape.errors.ModelFileError` naming the file for anything truncated, corrupt,
-  foreign or newer than this version of grainshape understands.
-* :func:`write_json` (and :func:`json_text`) is the one JSON writer: strict JSON, NaN and
-  infinities written as ``null`` (never the non-standard ``NaN``), numpy arrays and scalars and
-  paths converted, atomically.
-* :func:`output_folder` makes a whole output folder transactional: a run writes into a hidden
-  staging folder beside the destination, and the complete result replaces the destination in one
-  rename at the end (or the destination is left exactly as it was). A ``manifest.json`` written
-  last records the kind of result; a folder of another kind is refused unless ``overwrite``.
+* :func:`atomic_write`: a temporary file beside the destination, renamed into place only when
+  the whole content is written (no half-written output).
+* :func:`save_archive` / :func:`load_archive`: named numpy arrays plus a JSON header (``kind``,
+  ``format_version``) in one ``.npz``; loading raises :class:`~grainshape.errors.ModelFileError`
+  naming the file for anything truncated, corrupt, foreign or newer than this version.
+* :func:`write_json` / :func:`json_text`: the one JSON writer (strict; NaN and infinities as
+  ``null``; numpy values and paths converted), atomic.
+* :func:`output_folder` (and :func:`result_folder` for library code): a whole output folder,
+  transactional: the run writes into a hidden staging folder, the complete result replaces the
+  destination in one rename (or nothing changes); ``manifest.json``, written last, records the
+  kind of result; a folder of another kind is refused unless ``overwrite``.
 """
 
 from __future__ import annotations
@@ -248,6 +246,7 @@ _LOCK = ".grainshape-lock"
 _LEGACY_KINDS = {"analyze": "analysis", "generate": "generation", "validate": "validation",
                  "export": "export", "demo": "demo"}
 _RENAME_EXCHANGE = 2  # linux/fs.h
+_OVERWRITE = {"overwrite": None}  # the parameter the refusals name
 
 
 class OutputFolder:
@@ -457,11 +456,9 @@ def _check_destination(target: Path, kind: str, overwrite: bool, inputs) -> None
     if found is None:
         raise OutputError(target, f"holds {len(entries)} file(s) that are not a grainshape result "
                                   f"(no {MANIFEST_NAME}); choose a new or empty folder, or "
-                                  "`overwrite` to replace its content",
-                          mentions={"overwrite": None})
+                                  "`overwrite` to replace its content", mentions=_OVERWRITE)
     raise OutputError(target, f"holds a grainshape {found} result, not a {kind}; choose another "
-                              "folder, or `overwrite` to replace it",
-                          mentions={"overwrite": None})
+                              "folder, or `overwrite` to replace it", mentions=_OVERWRITE)
 
 
 def _clean_leftovers(target: Path) -> None:
@@ -592,17 +589,12 @@ def output_folder(path: str | os.PathLike, kind: str, *, overwrite: bool = False
 
 
 @contextlib.contextmanager
-def result_folder(path: str | os.PathLike, kind: str, *, transactional: bool = True,
-                  overwrite: bool = False, inputs=()) -> Iterator[Path]:
-    """The folder a library function writes a whole result into.
-
-    ``transactional=True``: the staging folder of :func:`output_folder` (the same rules, the
-    complete result or nothing). ``transactional=False``: ``path`` itself, created if needed,
-    for a caller that already writes into a staging folder of :func:`output_folder` (the
-    command line wraps every command in one).
-    """
-    if not transactional:
+def result_folder(path: str | os.PathLike, kind: str, *, transactional: bool = True) -> Iterator[Path]:
+    """The folder a library function writes a whole result into: the staging folder of
+    :func:`output_folder` (the complete result or nothing), or with ``transactional=False``
+    ``path`` itself, for a caller already inside one (the command line wraps every command)."""
+    if transactional:
+        with output_folder(path, kind) as out:
+            yield out.path
+    else:
         yield ensure_output_dir(path)
-        return
-    with output_folder(path, kind, overwrite=overwrite, inputs=inputs) as out:
-        yield out.path

@@ -133,7 +133,8 @@ def validate(real: str | os.PathLike, *, output: str | os.PathLike,
     if angularity and "angularity" in tables[0].descriptors:
         subset = (f" (angularity on the first {tables[0].row('angularity').n_other} generated "
                   "grains)")
-    printable = [(f"KS tests: {Path(generated)} against the {t.label}{subset}",
+    made = _generator_of(Path(generated))
+    printable = [(f"KS tests: {Path(generated)}{made} against the {t.label}{subset}",
                   *t.summary_table()) for t in tables]
     return Validation(result=tables, tables=printable, files=files)
 
@@ -163,3 +164,18 @@ def study_arguments(options: dict) -> dict:
             "marginal": rest.pop("marginal", _d.GENERATOR["marginal"]),
             "n_modes": rest.pop("n_modes", None), "radius_floor": rest.pop("radius_floor", None),
             "generator_options": rest}
+
+
+def _generator_of(generated: Path) -> str:
+    """" (generated with <every option>)" of the generator.npz beside a generated set, "" when
+    there is none (or it cannot be read)."""
+    path = layout.folder_of(generated) / layout.GENERATOR
+    if not path.is_file():
+        return ""
+    from ..errors import GrainshapeError
+    from ..generate import GrainGenerator, options_text
+
+    try:
+        return f" (generated with {options_text(GrainGenerator.load(path).settings)})"
+    except GrainshapeError:
+        return ""
