@@ -31,6 +31,14 @@ def test_demo_writes_every_table_figure_and_the_report(tmp_path, capsys):
                  "Reconstruction at POD error thresholds", "KS p-values, generated vs real",
                  "Held-out check", "Generator variants", f"open the report: {out}"):
         assert text in printed, text
+    # what ran is what is told: the generator of every set with every option (the default
+    # preset, calibrated), the oracle beside the held-out tests, the default among the variants
+    assert ("Generator of the sets: copula=gaussian, marginal=exact, modes=" in printed
+            and "normalize=mean_radius, transform=log" in printed
+            and "calibrate=convexity,sphericity" in printed)
+    assert "oracle pvalue" in printed and "perfect copy of the" in printed
+    variants = printed.split("Generator variants")[1]
+    assert "gaussian/exact [mean_radius, log, calibrate=convexity+sphericity] (default)" in variants
     for stem in FIGURES:
         assert (out / "figures" / f"{stem}.png").stat().st_size > 10_000, stem
     with open(out / "generated" / "properties.csv", newline="") as handle:
@@ -39,7 +47,11 @@ def test_demo_writes_every_table_figure_and_the_report(tmp_path, capsys):
     assert report["sizes"] == [300]
     for path in out.rglob("*.json"):          # every JSON file is strict JSON (no NaN, Infinity)
         json.loads(path.read_text(), parse_constant=_no_constant)
+    assert report["settings"]["generator_options"]["calibrate"] == ["convexity", "sphericity"]
+    assert report["heldout"]["oracle_vs_test_exact"]["rows"]
     html = (out / "report.html").read_text()
+    assert "candidates kept by the descriptor calibration of convexity and sphericity" in html
+    assert "Every option: copula=gaussian" in html
     assert html.count("<img") >= len(FIGURES)
     assert "report-status" in html and "http://" not in html.replace("http://www.w3.org", "")
     assert (out / "grainshape-config.toml").is_file()

@@ -220,10 +220,19 @@ def test_angularity_on_request(synthetic_dataset, synthetic_model):
     assert h.vs_test_exact is not None and h.vs_test_exact.row("angularity").n_other == 15
     assert h.vs_test_exact.descriptors == ("area", "volume", "sphericity", "angularity")
     titles = [t[0] for t in rep.summary_tables()]
-    assert titles[0].startswith("KS p-values, generated vs real grains (original meshes, exact)")
+    named, first_title = titles[0].split("\n")        # the generator, with every option, first
+    assert named == f"Generator of the sets: {rep.settings['generator']}"
+    assert "copula=gaussian, marginal=exact, modes=" in named and "calibrate=none" in named
+    assert first_title.startswith("KS p-values, generated vs real grains (original meshes, exact)")
     assert titles[0].endswith("angularity on the first 15 grains of each set")
     first, second = (i for i, t in enumerate(titles) if t.startswith("Held-out"))
     assert "(original meshes, exact)" in titles[first] and "(radial meshes)" in titles[second]
+    # the oracle beside every held-out test: a perfect copy of the training grains
+    headers, rows = rep.summary_tables()[first][1:]
+    assert headers[3:5] == ("oracle statistic", "oracle pvalue")
+    oracle = h.oracle_vs_test_exact
+    assert oracle.row("area").n_other == 50 and oracle.row("area").n_real == h.n_test
+    assert [r[4] for r in rows] == [oracle.pvalue(d) for d in h.vs_test_exact.descriptors]
     assert rep.summary_tables()[0][1][-1] == "p angularity"
     with pytest.raises(ParameterError, match="no angularity of the original meshes"):
         validation_study(ds, synthetic_model, sizes=(30,), variants=(("gaussian", "exact"),),
