@@ -220,7 +220,7 @@ class _Pool:
                 raise ParameterError(
                     f"the class from {a:g} mm: {self.cap} shapes drawn and too few at its "
                     f"relative size (the generator's sizes do not cover the grading's quantiles "
-                    f"there); use `shapes`='independent'")
+                    f"there); use `shapes`='independent'", mentions={"shapes": "independent"})
             # grow by what this class's share of the stream so far says it needs (+ margin)
             share = max(np.count_nonzero(self.klass == klass), 1) / len(self)
             extra = int(np.ceil(1.2 * need / share)) + 8
