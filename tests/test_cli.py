@@ -528,4 +528,5 @@ def test_preset_of_validate_applies_to_the_study_only(study, tmp_path, capsys):
     assert "--preset" in capsys.readouterr().err
     assert main(["validate", str(study), "--generated", str(gen), "--output",
                  str(tmp_path / "v"), "-q"]) == 0
-    assert "preset" not in (tmp_path / "v" / "grainshape-config.toml").read_text()
+    used = tomllib.loads((tmp_path / "v" / "grainshape-config.toml").read_text())["validate"]
+    assert "preset" not in used and used["generated"] == str(gen)
