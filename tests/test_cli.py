@@ -354,6 +354,20 @@ def test_default_preset_on_a_saved_generator_and_on_too_few_grains(study, scans,
                  "--format", "none", "--output", str(few / "explicit"), "-q"])
     assert code == 2 and not (few / "explicit").exists()
     assert "needs more than 3 reference grains" in capsys.readouterr().err
+    # --preset auto means the same in every command: refused at once on 3 grains, by its option
+    grading = few / "grading.csv"
+    grading.write_text("sieve_mm,passing_percent\n31.5,0\n63,100\n")
+    for argv in (["generate", str(few / "A"), "--count", "5", "--format", "none"],
+                 ["specimen", str(few / "A"), "--grading", str(grading), "--count", "5",
+                  "--density", "2650", "--format", "none"],
+                 ["validate", str(few / "A"), "--sizes", "30"],
+                 ["report", str(few / "A")]):
+        out = few / f"auto_{argv[0]}"
+        extra = ["--output", str(out)] if argv[0] != "report" else []
+        assert main([*argv, "--preset", "auto", *extra, "-q"]) == 2, argv[0]
+        err = capsys.readouterr().err
+        assert "--preset auto scores candidates" in err and "got 3" in err, (argv[0], err)
+        assert "`" not in err and not out.exists()
 
 
 def test_generate_recommended_preset_and_explicit_options(study, tmp_path):
