@@ -120,12 +120,9 @@ def command_of(argv: Sequence[str], parser: argparse.ArgumentParser) -> str | No
 PARAMETER_OPTIONS = {
     "*": {"fmt": "format", "n_modes": "modes", "max_filled": "max_hole",
           "sieves_mm": "sieves"},
-    "specimen": {"target_error": "clump_error", "n_spheres": "clump_spheres",
-                 "grading": "grading"},
-    "demo": {"centered": "uncentered"},
-    "analyze": {"centered": "uncentered", "meshes": "inputs"},
+    "specimen": {"target_error": "clump_error", "n_spheres": "clump_spheres"},
+    "analyze": {"meshes": "inputs"},
     "export": {"meshes": "inputs"},
-    "validate": {"sizes": "sizes"},
 }
 
 
