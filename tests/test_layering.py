@@ -46,10 +46,6 @@ KNOWN_UPWARD: frozenset[tuple[str, str]] = frozenset({
     ("io._load", "scan"),
     # the scan report builds report sections: scan/
     ("scan._report", "report"),
-    # the specimen command runs the generator and the mesh export of the commands: specimen/_run.py
-    ("specimen._run", "workflow"),
-    # the sieve and specimen commands draw their grading figures: specimen/_run.py
-    ("specimen._run", "plot"),
     # the DEM check of a validation reduces vertices with the exporter: validate/_dem.py
     ("validate._dem", "export"),
 })

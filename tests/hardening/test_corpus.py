@@ -159,7 +159,7 @@ def test_export_all_inputs_bad_is_exit_1(tmp_path, capsys):
 PARAMETERS = {
     "directions_10_million": (["analyze", "{good}", *DIRECTIONS[:0], "--directions", "10000000"],
                               2, r"--directions = 10000000 for 3 grains would need about .*B of "
-                                 r"memory, more than the .* this machine has"),
+                                 r"memory, more than the .* available on this machine"),
     "count_10_to_12": (["generate", "{study}", "--count", str(10**12), "--format", "none"], 2,
                        r"--count = 1000000000000 grains would need about 182 TiB"),
     "count_negative": (["generate", "{study}", "--count", "-5"], 2, r"--count must be .*>= 1"),

@@ -6,19 +6,20 @@ import os
 from pathlib import Path
 
 from ..errors import ParameterError
+from ..parallel import available_memory
 
 __all__ = ["check_memory", "check_disk", "check_study_sizes"]
 
 
 def check_memory(n_bytes: float, what: str) -> None:
-    """Refuse at once a request whose arrays would not fit in memory (RAM + swap).
+    """Refuse at once a request whose arrays would not fit in the memory available now.
 
     ``n_bytes`` is an estimate of the largest working set of the request.
     """
-    available = _memory_available()
+    available = available_memory()
     if available is not None and n_bytes > available:
         raise ParameterError(f"{what} would need about {_bytes(n_bytes)} of memory, more than "
-                             f"the {_bytes(available)} this machine has")
+                             f"the {_bytes(available)} available on this machine")
 
 
 def check_disk(n_bytes: float, folder, what: str) -> None:
@@ -46,22 +47,6 @@ def check_study_sizes(sizes, n_directions: int) -> None:
         # radii, transformed radii, coefficients and descriptors of one set: ~8 arrays of M floats
         check_memory(64.0 * n_directions * largest,
                      f"`sizes` up to {largest} grains on {n_directions} directions")
-
-
-def _memory_available() -> float | None:
-    try:
-        pages, size = os.sysconf("SC_PHYS_PAGES"), os.sysconf("SC_PAGE_SIZE")
-    except (ValueError, OSError, AttributeError):
-        return None
-    swap = 0
-    try:
-        with open("/proc/meminfo", encoding="ascii") as handle:
-            for line in handle:
-                if line.startswith("SwapTotal:"):
-                    swap = int(line.split()[1]) * 1024
-    except (OSError, ValueError):
-        pass
-    return float(pages) * float(size) + swap
 
 
 def _bytes(n: float) -> str:
