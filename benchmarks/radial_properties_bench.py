@@ -128,10 +128,15 @@ def main(argv=None) -> int:
     sub = radii[1000][:300]
     pts = [r[:, None] * ds.directions for r in sub]
     qh = {}
-    for opts in (None, "Qt", _radial.QHULL_OPTIONS):
+    for opts in (None, "Qt", "Qt Q3 Q5 Q8"):
         kw = {} if opts is None else {"qhull_options": opts}
         qh[opts or "scipy default"] = _timed(lambda kw=kw: [ConvexHull(p, **kw).volume
                                                             for p in pts], repeats)[1] / len(sub)
+    from grainshape.geometry._hull import radial_hull_volumes
+
+    radial_hull_volumes(sub[:2], ds.directions)             # compiled (or loaded) first
+    qh["compiled Quickhull"] = _timed(lambda: radial_hull_volumes(sub, ds.directions),
+                                      repeats)[1] / len(sub)
     top = _radial.topology(ds.directions, ds.faces)
     kernel = _radial.Kernel(top, 64)
     blocks = [np.ascontiguousarray(radii[10_000][a:a + 64].T) for a in range(0, 9984, 64)]

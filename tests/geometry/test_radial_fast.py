@@ -16,6 +16,7 @@ from grainshape import ParameterError
 from grainshape.geometry import (
     ShapeDescriptors,
     _descriptors,
+    _hull,
     _radial,
     radial_properties,
 )
@@ -102,16 +103,16 @@ def test_sphere_convexity_one_without_qhull(shapes, monkeypatch):
     ds = shapes.direction_set(300)
     u = ds.directions
 
-    def no_qhull(item):
-        raise AssertionError(f"Qhull called for grain #{item[0]}")
+    def no_hull(radii, directions, indices=None):
+        raise AssertionError(f"a hull asked for grain #{indices[0]}")
 
-    monkeypatch.setattr(_radial, "_one_hull_volume", no_qhull)
+    monkeypatch.setattr(_hull, "radial_hull_volumes", no_hull)
     d = radial_properties(np.stack([np.full(300, 2.5), np.full(300, 0.1)]), ds)
     np.testing.assert_array_equal(d.convexity, [1.0, 1.0])
     # a dent: one vertex pushed in, the others on the sphere; now Qhull must be asked
     dented = np.full(300, 2.5)
     dented[17] = 2.0
-    with pytest.raises(AssertionError, match="Qhull called for grain #1"):
+    with pytest.raises(AssertionError, match="a hull asked for grain #1"):
         radial_properties(np.stack([np.full(300, 2.5), dented]), ds)
     monkeypatch.undo()
     got = radial_properties(np.stack([np.full(300, 2.5), dented]), ds)

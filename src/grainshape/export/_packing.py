@@ -31,7 +31,7 @@ class PackingMeasures:
 
 
 def _inside_polyhedra(points: np.ndarray, polyhedra) -> np.ndarray:
-    from scipy.spatial import ConvexHull
+    from ..geometry._hull import convex_hull
 
     inside = np.zeros(len(points), dtype=bool)
     for v in polyhedra:
@@ -40,8 +40,7 @@ def _inside_polyhedra(points: np.ndarray, polyhedra) -> np.ndarray:
         near = np.flatnonzero(np.all((points >= lo) & (points <= hi), axis=1) & ~inside)
         if near.size == 0:
             continue
-        eq = ConvexHull(v).equations
-        ok = np.all(points[near] @ eq[:, :3].T + eq[:, 3] <= 1e-12, axis=1)
+        ok = convex_hull(v, what="a packed grain").contains(points[near], tol=1e-12)
         inside[near[ok]] = True
     return inside
 

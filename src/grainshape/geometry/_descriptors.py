@@ -167,18 +167,13 @@ _CORE = _SCALARS + ("L", "I", "S")
 
 
 def _hull_volumes(points: Iterable[np.ndarray], labels, progress) -> np.ndarray:
-    from scipy.spatial import ConvexHull, QhullError
+    from ._hull import hull_volume
 
     items = progress(points) if progress is not None else points
     out = []
     for i, p in enumerate(items):
-        try:
-            out.append(ConvexHull(p).volume)
-        except (QhullError, ValueError) as exc:
-            path, desc = labels[i]
-            raise MeshQualityError(
-                path, f"{desc}: the convex hull of its vertices cannot be built "
-                      f"({str(exc).splitlines()[0]})") from exc
+        path, desc = labels[i]
+        out.append(hull_volume(p, where=path, what=desc))
     return np.array(out, dtype=np.float64)
 
 
@@ -341,7 +336,8 @@ def _selection(names) -> tuple[str, ...]:
 
 def radial_properties(radii: np.ndarray, directions, *, descriptors="all", jobs: int = 1,
                       progress: Callable[[Iterable], Iterable] | None = None,
-                      unit: str = "", parameters=None) -> ShapeDescriptors:
+                      unit: str = "", parameters=None,
+                      hull_volume: np.ndarray | None = None) -> ShapeDescriptors:
     """Shape descriptors of radial meshes, all grains at once.
 
     Grain ``g`` is the mesh with vertices ``radii[g, i] * directions.directions[i]`` on the
@@ -350,7 +346,8 @@ def radial_properties(radii: np.ndarray, directions, *, descriptors="all", jobs:
     volume moments are polynomials in the radii with coefficients fixed per face, evaluated for
     blocks of grains in a few array passes; extents come from the principal frame of each radial
     mesh (batched ``eigh``); convexity is exactly 1 for a grain without reflex edge (its hull is
-    the radial mesh itself), from the Qhull convex hull of its vertices otherwise; mean radius
+    the radial mesh itself), from the convex hull of its vertices otherwise
+    (:func:`grainshape.geometry._hull.radial_hull_volumes`); mean radius
     ``sum_i w_i r_i / sum_i w_i``, i.e. ``(1 / 4 pi) sum_i w_i r_i`` for solid-angle weights
     summing to ``4 pi``. Details: :mod:`grainshape.geometry._radial`; definitions:
     docs/architecture.md, "Definitions". Memory: blocks of about ``2**16 / F`` grains, so the
@@ -373,16 +370,22 @@ def radial_properties(radii: np.ndarray, directions, *, descriptors="all", jobs:
         (``mass``, ``sieve_size``) are in no group: name them, e.g. ``("all", "mass")``.
     jobs : int, optional
         Worker processes for the convex hulls (:func:`grainshape.parallel.map_grains`);
-        the results do not depend on it. Worth it for thousands of non-convex grains.
+        the results do not depend on it. Worth it for tens of thousands of non-convex grains.
     progress : callable, optional
-        Wrapper of the convex-hull loop (e.g. tqdm): it yields once per grain that needs a hull
-        with ``jobs=1``, once per task of ``_HULL_TASK`` grains with ``jobs > 1``; also of the
-        per-grain loops of costly opt-in descriptors (``sieve_size``).
+        Wrapper of the convex-hull loop (e.g. tqdm): it yields once per block of
+        ``_HULL_TASK`` grains that need a hull; also of the per-grain loops of costly opt-in
+        descriptors (``sieve_size``).
     unit : str, optional
         Length unit of the radii, for descriptors with a fixed unit (``mass`` in kg,
         ``sieve_size`` in mm).
     parameters : mapping, optional
         Values of the parameters the asked descriptors declare (``{"density": 2700.0}``).
+    hull_volume : (G,) float array, optional
+        Convex-hull volumes already known for these radii (e.g. measured on the generator's
+        candidates, :attr:`grainshape.generate.GeneratedGrains.hull_volume`); NaN entries are
+        computed and, when the hulls are needed and ``hull_volume`` is a writable float64
+        array, written into it (so a caller keeps them for a later call on the same radii).
+        They must be the hulls of exactly these radial meshes.
 
     Returns
     -------
@@ -441,10 +444,19 @@ def radial_properties(radii: np.ndarray, directions, *, descriptors="all", jobs:
                 convex[sl] = part.convex
     hull = nan.copy()
     if need_hull:
+        if hull_volume is not None:
+            known = np.asarray(hull_volume, dtype=np.float64).ravel()
+            if known.shape != (n,):
+                raise ParameterError(f"`hull_volume` must have shape ({n},), one value per "
+                                     f"grain, got {np.shape(hull_volume)}")
+            hull[:] = known
         hull[convex] = volume[convex]
-        todo = np.flatnonzero(~convex)
+        todo = np.flatnonzero(~convex & np.isnan(hull))
         if len(todo):
             hull[todo] = _hull_volumes_of(r, top, todo, jobs, progress)
+        if (isinstance(hull_volume, np.ndarray) and hull_volume.dtype == np.float64
+                and hull_volume.flags.writeable and hull_volume.shape == (n,)):
+            hull_volume[:] = hull
     return _assemble(volume, area, extents, hull, mean_radius, chosen, radii=r,
                      directions=directions, unit=unit, parameters=parameters, progress=progress)
 
@@ -461,27 +473,21 @@ def _check_volume(volume: np.ndarray, area: np.ndarray | None, first: int) -> No
 
 def _hull_volumes_of(r: np.ndarray, top, todo: np.ndarray, jobs: int,
                      progress) -> np.ndarray:
-    """Qhull volumes of the radial meshes ``todo`` (indices), their points built lazily."""
-    from . import _radial
+    """Hull volumes of the radial meshes ``todo`` (indices), in blocks of ``_HULL_TASK``."""
+    from ._hull import radial_hull_task
+
+    def tasks():
+        for a in range(0, len(todo), _HULL_TASK):
+            idx = todo[a:a + _HULL_TASK]
+            yield idx, r[idx]
 
     if jobs == 1 or len(todo) <= _HULL_TASK:
-        items = _hull_items_lazy(r, top, todo)
-        loop = progress(items) if progress is not None else items
-        return np.array([_radial._one_hull_volume(item) for item in loop], dtype=np.float64)
+        loop = progress(tasks()) if progress is not None else tasks()
+        return np.concatenate([radial_hull_task(top.directions, task) for task in loop])
     from functools import partial
 
     from ..parallel import map_grains
 
-    tasks = [(todo[a:a + _HULL_TASK], r[todo[a:a + _HULL_TASK]])
-             for a in range(0, len(todo), _HULL_TASK)]
-    parts = map_grains(partial(_radial.hull_task, top.directions), tasks, jobs=jobs, chunksize=1,
-                       progress=progress)
+    parts = map_grains(partial(radial_hull_task, top.directions), list(tasks()), jobs=jobs,
+                       chunksize=1, progress=progress)
     return np.concatenate(parts)
-
-
-def _hull_items_lazy(r: np.ndarray, top, todo: np.ndarray):
-    from . import _radial
-
-    for a in range(0, len(todo), _HULL_TASK):
-        idx = todo[a:a + _HULL_TASK]
-        yield from _radial.hull_items(top.directions, idx, r[idx])

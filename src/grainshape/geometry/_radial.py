@@ -19,14 +19,11 @@ and the per-grain work is a few array passes over ``(F, g)`` blocks of grains (`
 * extents: ranges of ``r_i (d_i . e_k)`` over the vertices for each principal axis ``e_k`` (the
   centroid cancels in a range, the axis signs do not matter);
 * convexity: a grain none of whose edges is reflex is convex (:meth:`Kernel._no_reflex_edge`):
-  its hull is the radial mesh itself and its convexity is exactly 1, without Qhull. The other
-  grains (all real and generated ballast grains: they have concave edges) go to Qhull one by one
-  (:func:`hull_task`), serially or in worker processes; that is the one per-grain loop left, about
-  1 ms of CPU per grain of 500 vertices. Measured and dropped: leaving out the vertices that a
-  local test proves to be inside the hull (below the plane of three ring neighbours) removed
-  about 150 of 500 points per stone but saved less Qhull time (0.13 ms) than it cost (0.3 ms);
-  the Qhull speed options of :data:`QHULL_OPTIONS` save 10-15 %; "Qbb Qt" would be wrong (scipy
-  1.17 then returns the volume of the rescaled points: 4 instead of 6 for a 1 x 2 x 3 box).
+  its hull is the radial mesh itself and its convexity is exactly 1, without a hull. The other
+  grains (all real and generated ballast grains: they have concave edges) go to
+  :func:`grainshape.geometry._hull.radial_hull_volumes`, a whole block at a time (compiled
+  Quickhull loops with numba, about 0.15 ms of CPU per generated grain of 500 vertices; Qhull,
+  about 0.7 ms, without numba), serially or in worker processes.
 
 * volume and area: when numba is installed (optional), one compiled pass over the faces
   accumulates both for every grain of the chunk (:func:`_volume_area_loops`, no ``(F, g)``
@@ -48,19 +45,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import MeshQualityError
 from . import _kernel
 
 #: An edge is reflex when its orientation determinant exceeds this times the sum of the
 #: magnitudes of the four terms of its expansion (about 10x the rounding bound of the sum).
 EDGE_TOLERANCE = 2e-14
-
-#: Qhull options of the hull volumes: "Qt" (triangulated output, which scipy requires) and the
-#: speed options Q3 (no merging of redundant vertices), Q5 (no correction of outer planes), Q8
-#: (near-inside points not processed): about 10-15 % less time than scipy's defaults, and the
-#: same volumes (bit for bit on 2000 generated grains and on cube- and octahedron-shaped radial
-#: meshes full of coplanar points; tests compare with the defaults to 1e-12).
-QHULL_OPTIONS = "Qt Q3 Q5 Q8"
 
 _PAIRS = _kernel.SYM          # xx yy zz xy xz yz
 
@@ -395,30 +384,3 @@ def measure_chunk(top: Topology, rt: np.ndarray, *, volume: bool, area: bool, ex
     """:meth:`Kernel.measure` of one ``(M, g)`` block with a kernel of its own size."""
     return Kernel(top, rt.shape[1]).measure(rt, volume=volume, area=area, extents=extents,
                                             convex=convex)
-
-
-def _one_hull_volume(item: tuple[int, np.ndarray]) -> float:
-    """Qhull volume of one grain's points (``item = (grain index, (n, 3) points)``)."""
-    from scipy.spatial import ConvexHull, QhullError
-
-    index, points = item
-    try:
-        return float(ConvexHull(points, qhull_options=QHULL_OPTIONS).volume)
-    except (QhullError, ValueError) as exc:
-        raise MeshQualityError(
-            None, f"grain #{index}: the convex hull of its vertices cannot be built "
-                  f"({str(exc).splitlines()[0]})") from exc
-
-
-def hull_items(directions: np.ndarray, indices: np.ndarray, radii: np.ndarray):
-    """Yield ``(grain index, (M, 3) vertices)`` of the radial meshes ``radii (b, M)``."""
-    for i, r in zip(indices, radii, strict=True):
-        yield int(i), r[:, None] * directions
-
-
-def hull_task(directions: np.ndarray, task: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
-    """Worker side of the parallel hulls: ``task = (grain indices (b,), radii (b, M))`` ->
-    ``(b,)`` Qhull volumes of those radial meshes on ``directions (M, 3)``."""
-    indices, radii = task
-    return np.array([_one_hull_volume(item) for item in hull_items(directions, indices, radii)],
-                    dtype=np.float64)

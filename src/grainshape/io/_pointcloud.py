@@ -42,21 +42,18 @@ _CENTRE_TOL = 1e-9  # relative to the bounding-box diagonal
 
 def _triangulate(points: np.ndarray, centre: np.ndarray, where: str):
     """Faces (F, 3) of the star triangulation about ``centre``; also the indices of points used."""
-    from scipy.spatial import ConvexHull, QhullError
+    from ..errors import MeshQualityError
+    from ..geometry._hull import convex_hull
 
     d = points - centre
     r = np.linalg.norm(d, axis=1)
     u = d / r[:, None]
     try:
-        hull = ConvexHull(u)
-    except (QhullError, ValueError) as exc:
+        hull = convex_hull(u)
+    except MeshQualityError as exc:
         raise StarShapeError(where, "the points are flat or collinear as seen from their centre; "
-                                    f"no closed surface through them ({str(exc).splitlines()[0]})") from exc
-    faces = hull.simplices.astype(np.int64)
-    normals = hull.equations[:, :3]
-    a, b, c = (u[faces[:, i]] for i in range(3))
-    flip = np.einsum("ij,ij->i", np.cross(b - a, c - a), normals) < 0
-    faces[flip] = faces[flip][:, ::-1]
+                                    f"no closed surface through them ({exc.problem})") from exc
+    faces = hull.faces
     # the centre is inside the direction hull iff every facet plane has the origin on its inner side
     centre_inside = bool(np.all(hull.equations[:, 3] < 0))
     return faces, centre_inside

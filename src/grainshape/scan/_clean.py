@@ -64,13 +64,12 @@ def _plane_from(p3):
 
 
 def _hull_area(xy):
-    from scipy.spatial import ConvexHull, QhullError
+    from ..errors import MeshQualityError
+    from ..geometry._hull import hull_volume
 
-    if len(xy) < 3:
-        return 0.0
     try:
-        return float(ConvexHull(xy).volume)
-    except (QhullError, ValueError):
+        return hull_volume(xy)        # an area: the points are 2D
+    except MeshQualityError:          # fewer than 3 points, or collinear: no area
         return 0.0
 
 

@@ -28,7 +28,7 @@ from collections.abc import Iterable, Sequence
 
 import numpy as np
 
-from ..errors import MeshQualityError, ParameterError
+from ..errors import ParameterError
 from ..mesh import TriangleMesh
 
 __all__ = ["sieve_size", "sieve_sizes", "caliper_dimensions", "hull_points"]
@@ -40,16 +40,12 @@ N_STARTS = 8
 
 def hull_points(points: np.ndarray) -> np.ndarray:
     """The vertices of the convex hull of ``points`` (N, 3)."""
-    from scipy.spatial import ConvexHull, QhullError
+    from ..geometry._hull import convex_hull
 
     points = np.asarray(points, dtype=np.float64)
     if points.ndim != 2 or points.shape[1] != 3 or len(points) < 4:
         raise ParameterError(f"`points` must be an (N >= 4, 3) array, got shape {points.shape}")
-    try:
-        hull = ConvexHull(points)
-    except QhullError as exc:
-        raise MeshQualityError("", f"the grain is flat or degenerate (no 3D convex hull: "
-                                   f"{str(exc).splitlines()[0]})") from exc
+    hull = convex_hull(points, what="the grain")
     return points[hull.vertices] - points[hull.vertices].mean(axis=0)
 
 
@@ -182,13 +178,13 @@ def caliper_dimensions(grain, *, n_directions: int = 400, n_starts: int = N_STAR
                        ) -> tuple[float, float]:
     """``(L, E)``: maximum caliper length (exact) and minimum caliper width (thickness) of one
     grain, in its unit. The thickness search also tries the hull's face normals."""
-    from scipy.spatial import ConvexHull
     from scipy.spatial.distance import pdist
+
+    from ..geometry._hull import convex_hull
 
     v = hull_points(_points_of(grain))
     length = float(pdist(v).max())
-    hull = ConvexHull(v)
-    normals = hull.equations[:, :3]
+    normals = convex_hull(v, what="the grain").equations[:, :3]
     u = np.vstack([_half_sphere(n_directions), normals])
     w = _widths(v, u)
     best = float(w.min())

@@ -162,20 +162,18 @@ def triangulate(directions: np.ndarray) -> np.ndarray:
         Hull facets, each ordered counter-clockwise seen from outside (normal points away from
         the centre), ``F = 2 M - 4`` when every direction is a hull vertex.
     """
-    from scipy.spatial import ConvexHull, QhullError
+    from ..errors import MeshQualityError
+    from ..geometry._hull import convex_hull
 
     d = _as_directions(directions)
     if len(d) < 4:
         raise ParameterError(f"a direction set needs at least 4 directions, got {len(d)}")
     try:
-        hull = ConvexHull(d)
-    except QhullError as exc:
-        raise ParameterError(f"`directions` cannot be triangulated (degenerate set): {exc}") from exc
-    faces = np.asarray(hull.simplices, dtype=np.int64)
-    outward = hull.equations[:, :3]           # qhull's outward facet normals
-    a, b, c = (d[faces[:, k]] for k in range(3))
-    flip = np.einsum("ij,ij->i", np.cross(b - a, c - a), outward) < 0
-    faces[flip] = faces[flip][:, ::-1]
+        hull = convex_hull(d)
+    except MeshQualityError as exc:
+        raise ParameterError(f"`directions` cannot be triangulated (degenerate set): "
+                             f"{exc.problem}") from exc
+    faces = hull.faces                        # outward (counter-clockwise seen from outside)
     # the origin must be strictly inside the hull (offsets n . x + offset = 0, offset < 0)
     if np.any(hull.equations[:, 3] >= -1e-12):
         raise ParameterError(
