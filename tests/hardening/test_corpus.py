@@ -429,8 +429,17 @@ def test_generation_is_byte_identical_for_any_jobs(study, tmp_path):
 # Signals and concurrency (real processes)
 
 
+#: ``python -m grainshape.cli`` as started from a terminal: SIGINT raises KeyboardInterrupt.
+#: A process started with SIGINT ignored keeps it ignored (Python installs its handler only when
+#: SIGINT is at its default), and a test runner started in the background by a non-interactive
+#: shell (``make test &``, CI scripts, nohup jobs) has SIGINT ignored and passes that on to its
+#: children: the run then never sees the signal and finishes with exit 0.
+_LAUNCH = ("import signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler); "
+           "from grainshape.cli import main; sys.exit(main(sys.argv[1:]))")
+
+
 def _grainshape(*args, **kwargs):
-    return subprocess.Popen([sys.executable, "-m", "grainshape.cli", *map(str, args)],
+    return subprocess.Popen([sys.executable, "-c", _LAUNCH, *map(str, args)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kwargs)
 
 
