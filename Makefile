@@ -5,9 +5,12 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 OUT ?= grainshape-demo
 
-# the LMGC90 solver of tests/specimen/test_lmgc90_settling.py (docs/dem.md, section 10);
+# the LMGC90 solver of tests/specimen/test_lmgc90_settling.py (docs/dem.md, section 10),
+# installed with the test extra so that `make test` runs the LMGC90 tests too;
 # --no-deps: its viewer and DEM-model dependencies are not needed (compas is in the test extra)
 COMPAS_LMGC90 ?= compas-lmgc90==0.1.9
+# test worker processes (pytest-xdist): one per core
+TEST_JOBS ?= auto
 
 .PHONY: demo test bench lint lmgc90 clean
 
@@ -15,6 +18,7 @@ $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[test]'
+	$(BIN)/python -m pip install --quiet --no-deps '$(COMPAS_LMGC90)'
 	touch $(STAMP)
 
 demo: $(STAMP)
@@ -22,13 +26,15 @@ demo: $(STAMP)
 
 # lint first: a test run that passes has clean code (ruff: src, tests, benchmarks)
 test: lint
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n $(TEST_JOBS)
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/run.py
 
+# the environment of `make test` already has it; kept for scripts that call it
 lmgc90: $(STAMP)
-	$(BIN)/python -m pip install --quiet --no-deps '$(COMPAS_LMGC90)'
+	$(BIN)/python -c "import compas_lmgc90" 2>/dev/null || \
+	    $(BIN)/python -m pip install --quiet --no-deps '$(COMPAS_LMGC90)'
 
 lint: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks

@@ -1,6 +1,6 @@
 """A graded specimen from one `grainshape specimen --format lmgc90` command settles in the real
-LMGC90 solver (PyPI package compas-lmgc90, releases 0.1.7-0.1.9, which `make lmgc90` and .ci/run
-install), with the porosity and coordination number of the packing."""
+LMGC90 solver (PyPI package compas-lmgc90, releases 0.1.7-0.1.9, which the
+environment of `make test` installs), with the porosity and coordination number of the packing."""
 
 import json
 
@@ -48,7 +48,7 @@ def test_layout_walls_apart_and_grains_clear():
 @pytest.fixture(scope="module")
 def settled(small_study, tmp_path_factory):
     if compas_lmgc90_version() is None:
-        pytest.skip("compas-lmgc90 cannot be imported (`make lmgc90` installs it; .ci/run does)")
+        pytest.skip("compas-lmgc90 cannot be imported (the environment of `make test` installs it)")
     tmp = tmp_path_factory.mktemp("lmgc90")
     grading = tmp / "ballast.csv"
     grading.write_text(GRADING)
