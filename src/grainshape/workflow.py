@@ -533,7 +533,8 @@ def generated_properties(generator, generated, *, properties: str = _d.GENERATE[
     if properties not in ("all", "basic"):
         raise ParameterError(f"`properties` must be 'all' or 'basic', got {properties!r}")
     table = radial_properties(generated.radii, generator.model_.directions_,
-                              descriptors=properties).table()
+                              descriptors=properties,
+                              hull_volume=getattr(generated, "hull_volume", None)).table()
     n = len(generated.radii)
     out = {k: np.asarray(table[k], dtype=np.float64) if k in table else np.full(n, np.nan)
            for k in property_columns()}

@@ -105,3 +105,27 @@ def test_report_describes_the_generator_that_was_run(tmp_path):
     # the gallery shows the first grains of that generator's stream for the seed of the run
     table, meshes = workflow._generated_sample(generation.generator, count=0, seed=4, n_meshes=8)
     np.testing.assert_array_equal(meshes[7].vertices, first[7].vertices)
+
+
+def test_a_convexity_calibration_hands_its_hulls_to_the_kept_grains(synthetic_model):
+    """The calibration measures every candidate's convex hull; the kept grains carry those
+    volumes, which are exactly the hulls of their radii, in every way of drawing the stream."""
+    ds = synthetic_model.directions_
+    gen = GrainGenerator(calibrate=("convexity", "sphericity")).fit(synthetic_model)
+    grains = gen.sample(STREAM_BLOCK + 300, rng=3)                     # two blocks
+    assert grains.hull_volume is not None and grains.hull_volume.shape == (len(grains),)
+    fresh = radial_properties(grains.radii, ds, descriptors="all")
+    reused = radial_properties(grains.radii, ds, descriptors="all",
+                               hull_volume=grains.hull_volume)
+    np.testing.assert_array_equal(reused.convexity, fresh.convexity)
+    assert np.all(np.isfinite(grains.hull_volume) & (grains.hull_volume >= fresh.volume))
+    pieces = list(gen.sample_iter(len(grains), rng=3, chunk=700))
+    np.testing.assert_array_equal(np.concatenate([p.hull_volume for p in pieces]),
+                                  grains.hull_volume)
+    _, blocks = stream_blocks(len(grains), 3)
+    np.testing.assert_array_equal(gen.sample_block(blocks[1]).hull_volume,
+                                  grains.hull_volume[STREAM_BLOCK:])
+    # nothing to hand on without a calibration that needs hulls
+    assert GrainGenerator().fit(synthetic_model).sample(10, rng=3).hull_volume is None
+    sph = GrainGenerator(calibrate=("sphericity",)).fit(synthetic_model)
+    assert sph.sample(10, rng=3).hull_volume is None

@@ -14,20 +14,10 @@ default"). On the 132 embedded stones the paper's method matches surface, volume
 elongation and flatness, but not sphericity and convexity: the generated grains are rougher
 (convexity median 0.887 against 0.915), because independent-looking draws of the many high-order
 coefficients add incoherent small-scale relief (see docs/generator.md for the measurements).
-Options:
-
-* ``normalize="mean_radius"`` -- size/shape separation: the POD of ``r / R_m`` and ``log R_m`` as
-  one more copula variable, so the dependence of shape on size is modelled (and every generated
-  grain's mean radius is one of the drawn sizes);
-* ``transform="log"`` -- the POD of ``log r`` (``log(r / R_m)`` with ``normalize``): radii are
-  positive by construction, detail is relative to the local radius;
-* ``energy=e`` -- generate only the modes holding a share ``e`` of the POD energy (``n_modes``
-  chosen by the error definition of docs/architecture.md);
-* ``calibrate=("convexity", "sphericity")`` -- descriptor calibration: candidates are kept with a
-  probability that brings the named descriptors to the training grains' distribution (best the
-  exact descriptors of the scans, ``fit(model, reference=dataset.properties)``), a density-ratio
-  rejection (:mod:`grainshape.generate._calibration`) that corrects the roughness bias of the
-  copula's incoherent relief where it shows.
+Options (the class's parameters below): ``normalize="mean_radius"`` (size/shape separation),
+``transform="log"`` (the POD of ``log r``), ``energy=e`` (the modes holding a share ``e`` of
+the POD energy) and ``calibrate=(...)`` (descriptor calibration by a density-ratio rejection,
+:mod:`grainshape.generate._calibration`, correcting the copula's roughness bias where it shows).
 
 The recommended setting for DEM use, ``RECOMMENDED_OPTIONS`` of :mod:`grainshape.generate`
 (size/shape separation, log radii, an energy threshold), matches all seven descriptors of the
@@ -35,166 +25,46 @@ stones' radial meshes, not of the original scans (against those it is the worst 
 ``--preset auto`` chooses by held-out validation against the originals); docs/generator.md gives
 the tables, the trade-offs and how to check it on other grains.
 
-**Rejection.** Nothing in the statistical model forbids combinations of coefficients that give a
-negative radius (the surface would pass through the centre: not a grain). Every generated grain
-whose radii are not all finite and at least ``radius_floor`` is rejected and redrawn. The default
-floor is ``DEFAULT_FLOOR_FRACTION = 5 %`` of the smallest radius of the training grains (all of
-their directions): real grains never come that close to their centroid (on the 132 embedded
-stones the smallest radius of a grain is 0.30 to 0.53 (median) of its mean radius, and the floor
-is 0.057 cm for mean radii near 4.8 cm), so the floor removes only non-physical, nearly pinched
-or inverted shapes and does not truncate the distribution of plausible grains (about 0.1 % of
-the candidates are rejected on the stones with the default generator).
-The rejection rate is reported with every sample; above ``MAX_REJECTION = 99 %`` sampling stops
-with a :class:`~grainshape.errors.GrainshapeError`.
-
-**One seeded stream.** The grains of a seed are one stream, the same for the library, the command
-line and the report: the stream is cut into fixed blocks of ``STREAM_BLOCK = 1000`` grains, and
-block ``i`` (grains ``1000 i ...``) is drawn from ``numpy.random.default_rng(child_i)`` with
-``child_i = SeedSequence(seed).spawn(...)[i]`` (:func:`stream_blocks`,
-:func:`grainshape.parallel.plan_chunks`). Within a block, candidates are drawn in batches of
-``BATCH = 1024`` and the accepted ones kept in drawing order. So ``sample(n, seed)`` is the first
-``n`` grains of the stream and a prefix of ``sample(n2, seed)`` for ``n2 > n``;
-``sample_iter(n, seed, chunk=c)`` yields the same grains cut into pieces of ``c``, whatever ``c``;
-``sample_block(block)`` draws one block anywhere (``grainshape generate --jobs N`` runs the blocks
-on N processes), so ``sample(n, s)`` equals ``grainshape generate --count n --seed s`` for any
-``--jobs``. Memory stays bounded by one piece plus one block.
+Rejection of invalid candidates and the one seeded stream: :mod:`grainshape.generate._stream`
+and :mod:`grainshape.generate._grains`; saving and loading: :mod:`grainshape.generate._persist`.
 """
 
 from __future__ import annotations
 
-import hashlib
 import numbers
 import os
-import tempfile
 from collections.abc import Callable, Iterable, Iterator
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from .. import _defaults as _d
 from .._defaults import CALIBRATED_OPTIONS, RECOMMENDED_OPTIONS
-from .._files import load_archive, save_archive
 from .._params import check_float, check_int
-from .._version import __version__
-from ..errors import GrainshapeError, ModelFileError, ParameterError
+from ..errors import ModelFileError, ParameterError
+from . import _persist, _stream
 from ._calibration import PILOT, PILOT_SEED, DescriptorCalibration
 from ._copulas import COPULAS
+from ._grains import (
+    BATCH,
+    MAX_REJECTION,
+    NORMALIZE_OPTIONS,
+    STREAM_BLOCK,
+    TRANSFORMS,
+    GeneratedGrains,
+    _reconstruct,
+    calibrate_names,
+    stream_blocks,
+)
 from ._marginals import MARGINAL_KINDS, EmpiricalMarginal
 
 __all__ = ["GrainGenerator", "GeneratedGrains", "open_generator", "stream_blocks",
-           "CALIBRATED_OPTIONS", "RECOMMENDED_OPTIONS",
-           "DEFAULT_FLOOR_FRACTION", "NORMALIZE_OPTIONS", "TRANSFORMS", "STREAM_BLOCK"]
+           "calibrate_names", "CALIBRATED_OPTIONS", "RECOMMENDED_OPTIONS", "BATCH",
+           "MAX_REJECTION", "DEFAULT_FLOOR_FRACTION", "NORMALIZE_OPTIONS", "TRANSFORMS",
+           "STREAM_BLOCK"]
 
 DEFAULT_FLOOR_FRACTION = 0.05
-MAX_REJECTION = 0.99
-BATCH = 1024
-#: Grains per block of the seeded stream (part of the reproducibility contract: changing it
-#: changes which random numbers a grain gets).
-STREAM_BLOCK = 1000
-_KIND = "grain-generator"
-# 2: normalize / transform / energy and the working model; 3: calibrate (reads 1 and 2)
-_FORMAT_VERSION = 3
-NORMALIZE_OPTIONS = (None, "mean_radius")
-TRANSFORMS = ("linear", "log")
 _MODEL_ATTRS = ("mean_", "modes_", "coefficients_", "eigenvalues_", "reconstruct")
-
-
-def stream_blocks(n: int, rng=None):
-    """The blocks of the seeded stream holding its first ``n`` grains: ``(root, chunks)``.
-
-    ``root`` is the stream's :class:`numpy.random.SeedSequence` (``SeedSequence(rng)`` for an
-    integer; a SeedSequence as given; a Generator is advanced by 4 draws to make it; None: fresh
-    entropy) and ``chunks`` the :class:`grainshape.parallel.Chunk` s of ``STREAM_BLOCK`` grains
-    (the last may be shorter), chunk ``i`` seeded by ``root.spawn(...)[i]``.
-    """
-    from ..parallel import _root_seed, plan_chunks
-
-    try:
-        root = _root_seed(rng)
-    except ParameterError:
-        raise ParameterError("`rng` must be a non-negative integer, a numpy SeedSequence or "
-                             f"Generator, or None, got {rng!r}") from None
-    return root, plan_chunks(n, seed=root, chunk_size=STREAM_BLOCK)
-
-
-def _model_fingerprint(model) -> str:
-    h = hashlib.sha256()
-    for name in ("mean_", "modes_", "coefficients_"):
-        a = np.ascontiguousarray(getattr(model, name), dtype=np.float64)
-        h.update(name.encode())
-        h.update(str(a.shape).encode())
-        h.update(a.tobytes())
-    return h.hexdigest()
-
-
-@dataclass(frozen=True, eq=False)
-class GeneratedGrains:
-    """A set (or a streamed chunk) of generated grains.
-
-    Attributes
-    ----------
-    radii : (n, M) float64 array
-        Radial distances along the model's directions (read-only).
-    coefficients : (n, k) float64 array
-        Their POD coefficients on the first ``k`` modes of the generator's ``model``: the drawn
-        coefficients for the paper's method; for a ``normalize`` / ``transform`` generator the
-        projections of the generated radii (``model.project``), which need not lie in the span
-        of ``k`` modes of ``model``.
-    rejection_rate : float
-        Share of drawn candidates rejected (radius under the floor or not finite), counted up to
-        the last grain of this set.
-    n_drawn : int
-        Candidates drawn up to the last grain of this set (accepted + rejected).
-    seed : int or None
-        The integer seed of the stream (``sample(n, seed)`` reproduces the set); None when the
-        stream was seeded otherwise (see ``seed_sequence``).
-    seed_sequence : dict
-        ``entropy`` and ``spawn_key`` of the root :class:`numpy.random.SeedSequence` of the stream
-        (of the block, for :meth:`GrainGenerator.sample_block`): ``sample(n,
-        SeedSequence(entropy, spawn_key=spawn_key))`` reproduces the set in all cases.
-    radius_floor : float
-        The rejection threshold used.
-    first_index : int
-        Index of the first grain in the whole stream (0 for :meth:`GrainGenerator.sample`).
-    unit : str
-        Length unit of the radii.
-    settings : dict
-        Generator settings (copula, marginal, n_modes, radius_floor, normalize, transform,
-        energy).
-    """
-
-    radii: np.ndarray
-    coefficients: np.ndarray
-    rejection_rate: float
-    n_drawn: int
-    seed: int | None
-    seed_sequence: dict = field(repr=False)
-    radius_floor: float
-    first_index: int = 0
-    unit: str = ""
-    settings: dict = field(default_factory=dict)
-
-    def __post_init__(self):
-        for name in ("radii", "coefficients"):
-            a = np.ascontiguousarray(getattr(self, name), dtype=np.float64)
-            a.setflags(write=False)
-            object.__setattr__(self, name, a)
-
-    def __len__(self) -> int:
-        return len(self.radii)
-
-    @property
-    def names(self) -> list[str]:
-        """``grain_00000``, ``grain_00001``... (numbered from :attr:`first_index`)."""
-        return [f"grain_{self.first_index + i:05d}" for i in range(len(self.radii))]
-
-    def to_dict(self) -> dict:
-        """Summary for JSON (no arrays)."""
-        return {"n": len(self), "n_modes": int(self.coefficients.shape[1]),
-                "n_directions": int(self.radii.shape[1]), "rejection_rate": self.rejection_rate,
-                "n_drawn": self.n_drawn, "seed": self.seed, "radius_floor": self.radius_floor,
-                "first_index": self.first_index, "unit": self.unit, "settings": dict(self.settings)}
 
 
 class GrainGenerator:
@@ -438,8 +308,10 @@ class GrainGenerator:
                                  "none")
         return self
 
-    def _measure(self, radii: np.ndarray) -> np.ndarray:
-        """(n, d) values of the calibrated descriptors of radial grains ``radii (n, M)``."""
+    def _measure(self, radii: np.ndarray, hull: np.ndarray | None = None) -> np.ndarray:
+        """(n, d) values of the calibrated descriptors of radial grains ``radii (n, M)``;
+        ``hull`` (n,) NaN-filled float64, when given, receives their convex-hull volumes if the
+        descriptors need them."""
         from ..geometry import radial_properties
 
         ds = getattr(self.model_, "directions_", None)
@@ -447,7 +319,8 @@ class GrainGenerator:
             raise ParameterError("`calibrate` needs a model with a direction set (this one was "
                                  "fitted on a bare radii array): the descriptors are measured "
                                  "on radial meshes")
-        table = radial_properties(radii, ds, descriptors=self.calibrate).table()
+        table = radial_properties(radii, ds, descriptors=self.calibrate,
+                                  hull_volume=hull).table()
         return np.column_stack([np.asarray(table[k], dtype=np.float64) for k in self.calibrate])
 
     def _reference_values(self, reference) -> np.ndarray:
@@ -528,98 +401,29 @@ class GrainGenerator:
         with np.errstate(invalid="ignore"):
             return (low > 0) & (low >= self.radius_floor_) & (high < np.inf)
 
-    def _accept(self, radii: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        """(BATCH,) True for the candidates kept: valid (:meth:`_valid`) and, with a calibration,
-        kept by it (one uniform of ``rng`` per candidate, drawn for every batch)."""
+    def _accept(self, radii: np.ndarray, rng: np.random.Generator
+                ) -> tuple[np.ndarray, np.ndarray | None]:
+        """``(kept, hull)``: (BATCH,) True for the candidates kept -- valid (:meth:`_valid`)
+        and, with a calibration, kept by it (one uniform of ``rng`` per candidate, drawn for
+        every batch) -- and the (BATCH,) convex-hull volumes the calibration measured (NaN
+        for the invalid candidates; None when it measures none)."""
         ok = self._valid(radii)
         if self.calibration_ is None:
-            return ok
+            return ok, None
         u = rng.random(len(radii))
         idx = np.flatnonzero(ok)
+        hull = np.full(len(radii), np.nan)
         if len(idx):
-            ok[idx] = u[idx] < self.calibration_.probability(self._measure(radii[idx]))
-        return ok
+            part = np.full(len(idx), np.nan)
+            ok[idx] = u[idx] < self.calibration_.probability(self._measure(radii[idx], part))
+            hull[idx] = part
+        return ok, (hull if self._needs_hull else None)
 
-    def _stream(self, n: int, rng: np.random.Generator, chunk, max_rounds: int | None,
-                alloc=None, scratch: list | None = None
-                ) -> Iterator[tuple[np.ndarray, np.ndarray, int]]:
-        """Yield ``(radii, coefficients, n_drawn_so_far)`` pieces of accepted grains, ``n`` in all,
-        drawn continuously from ``rng``: pieces of ``chunk`` grains, or of ``chunk(emitted)``
-        grains when ``chunk`` is a callable of the number already yielded. ``alloc(size, m, k)``,
-        when given, returns the ``(size, m)`` and ``(size, k)`` arrays a piece is written into;
-        ``scratch`` (a list) keeps the candidate buffer from one block's stream to the next."""
-        accepted = 0
-        drawn = 0
-        rounds = 0
-        valid_in_batches = 0  # every valid candidate of the drawn batches (rate estimate)
-        m = None
-        candidates = scratch[0] if scratch else None   # one (BATCH, M) buffer for every batch
-        out_r = out_c = None        # the chunk being filled, written in place
-        buffered = 0
-        while accepted < n:
-            if max_rounds is not None and rounds >= max_rounds:
-                raise GrainshapeError(
-                    f"sampling stopped after `max_rounds`={max_rounds} batches of {BATCH} candidates: "
-                    f"{accepted} of {n} grains accepted (rejection rate "
-                    f"{1 - accepted / max(drawn, 1):.1%}); raise max_rounds"
-                )
-            coeffs, radii = self._candidates(rng, candidates)
-            if candidates is None and radii.flags.c_contiguous and radii.dtype == np.float64 \
-                    and radii.shape[0] == BATCH:
-                candidates = radii
-                if scratch is not None:
-                    scratch.append(radii)
-            rounds += 1
-            idx = np.flatnonzero(self._accept(radii, rng))
-            valid_in_batches += len(idx)
-            before = drawn
-            need = n - accepted
-            if len(idx) >= need:
-                idx = idx[:need]
-                drawn += int(idx[-1]) + 1
-            else:
-                drawn += BATCH
-            accepted += len(idx)
-            rate = 1.0 - valid_in_batches / (rounds * BATCH)
-            if rate > MAX_REJECTION:
-                raise GrainshapeError(
-                    f"{rate:.2%} of {rounds * BATCH} generated candidates were rejected "
-                    f"(a radius below radius_floor={self.radius_floor_:.4g} {self._unit()} or not "
-                    "finite" + ("" if self.calibration_ is None else ", or by the calibration on "
-                                f"{list(self.calibrate)}") + f"): the {self.copula}/{self.marginal} "
-                    f"model with {self.n_modes_} modes does not produce valid grains; lower "
-                    "radius_floor, use fewer modes or another marginal"
-                )
-            # Emit full chunks in stream order, cutting the accepted candidates of this batch.
-            if self.is_paper_method:
-                r_ok, c_ok = radii, coeffs[idx]           # rows idx of radii, taken below
-                rows = idx
-            else:   # output coefficients from all accepted rows at once, as they always were
-                r_ok = radii[idx]
-                c_ok = self._output_coefficients(r_ok, coeffs[idx])
-                rows = np.arange(len(idx))
-            m = radii.shape[1]
-            start = 0
-            while start < len(idx):
-                if out_r is None:
-                    emitted = accepted - len(idx) + start
-                    size = min(chunk(emitted) if callable(chunk) else chunk, n - emitted)
-                    if alloc is None:
-                        out_r = np.empty((size, m))
-                        out_c = np.empty((size, c_ok.shape[1]))
-                    else:
-                        out_r, out_c = alloc(size, m, c_ok.shape[1])
-                take = min(len(out_r) - buffered, len(idx) - start)
-                np.take(r_ok, rows[start:start + take], axis=0,
-                        out=out_r[buffered:buffered + take])
-                out_c[buffered:buffered + take] = c_ok[start:start + take]
-                buffered += take
-                start += take
-                if buffered == len(out_r):
-                    # n_drawn counted up to the last grain of this chunk.
-                    yield out_r, out_c, before + int(idx[start - 1]) + 1
-                    out_r = out_c = None
-                    buffered = 0
+    @property
+    def _needs_hull(self) -> bool:
+        from ..geometry._registry import needs_of
+
+        return self.calibrate is not None and "hull" in needs_of(self.calibrate)
 
     def _unit(self) -> str:
         return str(getattr(self.model_, "unit_", "") or "")
@@ -649,6 +453,7 @@ class GrainGenerator:
         max_rounds = self._check_rounds(max_rounds)
         root, blocks = stream_blocks(n, rng)
         out: list[np.ndarray] = []
+        hulls: list[np.ndarray | None] = []
         scratch: list[np.ndarray] = []
         drawn = 0
         for block in blocks:
@@ -657,9 +462,12 @@ class GrainGenerator:
                     out.extend((np.empty((n, m)), np.empty((n, k))))
                 return out[0][a:a + size], out[1][a:a + size]
 
-            drawn += next(self._stream(block.size, block.rng(), block.size, max_rounds,
-                                       into, scratch))[2]
-        return self._grains(out[0], out[1], drawn, n, root, first=0)
+            _, _, hull, d = next(_stream.draw(self, block.size, block.rng(), block.size,
+                                              max_rounds, into, scratch))
+            drawn += d
+            hulls.append(hull)
+        hull = None if hulls[0] is None else np.concatenate(hulls)
+        return self._grains(out[0], out[1], drawn, n, root, first=0, hull_volume=hull)
 
     def sample_block(self, block, *, max_rounds: int | None = None) -> GeneratedGrains:
         """Grains ``block.start .. block.stop - 1`` of the stream: one block of
@@ -670,8 +478,8 @@ class GrainGenerator:
         """
         self._check_fitted()
         max_rounds = self._check_rounds(max_rounds)
-        r, c, d = next(self._stream(block.size, block.rng(), block.size, max_rounds))
-        return self._grains(r, c, d, len(r), block.seed, first=block.start)
+        r, c, h, d = next(_stream.draw(self, block.size, block.rng(), block.size, max_rounds))
+        return self._grains(r, c, d, len(r), block.seed, first=block.start, hull_volume=h)
 
     def sample_iter(self, n: int, rng=None, *, chunk: int = 10000,
                     max_rounds: int | None = None) -> Iterator[GeneratedGrains]:
@@ -688,45 +496,13 @@ class GrainGenerator:
         max_rounds = self._check_rounds(max_rounds)
         root, blocks = stream_blocks(n, rng)
         # Arguments are checked now; the grains are drawn as the iterator is consumed.
-        return self._pieces(blocks, root, chunk, max_rounds)
-
-    def _pieces(self, blocks, root, chunk: int, max_rounds) -> Iterator[GeneratedGrains]:
-        parts: list[tuple[np.ndarray, np.ndarray]] = []
-        held = 0                    # grains in ``parts``
-        first = 0                   # stream index of the first of them
-        drawn = 0                   # candidates drawn up to the last grain held
-        scratch: list[np.ndarray] = []
-        for block in blocks:
-            before = drawn          # candidates of the blocks before this one
-
-            def piece(pos, start=block.start):
-                return chunk - (start + pos) % chunk    # up to the next cut of the output
-
-            for r, c, d in self._stream(block.size, block.rng(), piece, max_rounds,
-                                        scratch=scratch):
-                parts.append((r, c))
-                held += len(r)
-                drawn = before + d
-                if held == chunk:
-                    yield self._joined(parts, drawn, root, first)
-                    first += held
-                    parts, held = [], 0
-        if held:
-            yield self._joined(parts, drawn, root, first)
-
-    def _joined(self, parts, drawn: int, root, first: int) -> GeneratedGrains:
-        if len(parts) == 1:
-            radii, coeffs = parts[0]
-        else:
-            radii = np.concatenate([p[0] for p in parts])
-            coeffs = np.concatenate([p[1] for p in parts])
-        return self._grains(radii, coeffs, drawn, first + len(radii), root, first=first)
+        return _stream.pieces(self, blocks, root, chunk, max_rounds)
 
     def _check_rounds(self, max_rounds):
         return None if max_rounds is None else check_int(max_rounds, "max_rounds", low=1)
 
     def _grains(self, radii, coeffs, drawn: int, accepted: int, seq: np.random.SeedSequence, *,
-                first: int) -> GeneratedGrains:
+                first: int, hull_volume: np.ndarray | None = None) -> GeneratedGrains:
         """GeneratedGrains of a draw: ``accepted`` of ``drawn`` candidates kept so far."""
         entropy = seq.entropy
         return GeneratedGrains(
@@ -735,7 +511,7 @@ class GrainGenerator:
             not seq.spawn_key else None,
             seed_sequence={"entropy": entropy, "spawn_key": [int(k) for k in seq.spawn_key]},
             radius_floor=self.radius_floor_, first_index=first, unit=self._unit(),
-            settings=self.settings)
+            settings=self.settings, hull_volume=hull_volume)
 
     # ------------------------------------------------------------------ meshes
     def meshes(self, generated: GeneratedGrains, *,
@@ -771,179 +547,19 @@ class GrainGenerator:
         return out
 
     # ------------------------------------------------------------------ persistence
-    @staticmethod
-    def _model_bytes(model) -> np.ndarray:
-        with tempfile.TemporaryDirectory(prefix="grainshape-gen-") as tmp:
-            model_path = Path(tmp) / "model.npz"
-            model.save(model_path)
-            return np.frombuffer(model_path.read_bytes(), dtype=np.uint8)
-
-    @staticmethod
-    def _read_model_bytes(path, data, what: str):
-        from ..pod import ShapeModel
-
-        with tempfile.TemporaryDirectory(prefix="grainshape-gen-") as tmp:
-            model_path = Path(tmp) / "model.npz"
-            model_path.write_bytes(np.asarray(data, dtype=np.uint8).tobytes())
-            try:
-                return ShapeModel.load(model_path)
-            except ModelFileError as exc:
-                raise ModelFileError(path, f"{what}: {exc.problem}") from None
-
     def save(self, path: str | os.PathLike) -> Path:
-        """Write the fitted generator, with its shape model embedded, to one ``.npz`` archive.
-
-        ``kind="grain-generator"``, ``format_version=2`` (3 with a calibration, whose reference
-        and pilot values it holds); written atomically. The model is stored as
-        the bytes of its own archive (``ShapeModel.save``), so the file is self-contained; so is
-        the working model of a ``normalize`` / ``transform`` generator (``work_model_file``), so a
-        loaded generator draws exactly the same grains on any machine. Version 1 files (no
-        ``normalize`` / ``transform`` / ``energy``: the paper's method) are still read.
-        """
-        self._check_fitted()
-        if not hasattr(self.model_, "save"):
-            raise ParameterError(f"the model ({type(self.model_).__name__}) cannot be saved")
-        arrays = {"model_file": self._model_bytes(self.model_)}
-        if not self.is_paper_method:
-            arrays["work_model_file"] = self._model_bytes(self.work_model_)
-        arrays.update({f"dep_{k}": np.asarray(v) for k, v in self.dependence_.to_arrays().items()})
-        if self.calibration_ is not None:
-            arrays.update({f"cal_{k}": v for k, v in self.calibration_.to_arrays().items()})
-        meta = {"copula": self.copula, "marginal": self.marginal, "n_modes": self.n_modes_,
-                "radius_floor": self.radius_floor, "radius_floor_used": self.radius_floor_,
-                "normalize": self.normalize, "transform": self.transform, "energy": self.energy,
-                "calibrate": None if self.calibrate is None else list(self.calibrate),
-                "calibration_cap_quantile": (None if self.calibration_ is None
-                                             else self.calibration_.cap_quantile),
-                "model_fingerprint": _model_fingerprint(self.model_),
-                "grainshape_version": __version__}
-        # version 3 only when it is needed, so files without calibration stay readable by the
-        # grainshape versions that read version 2
-        version = _FORMAT_VERSION if self.calibration_ is not None else 2
-        return save_archive(path, kind=_KIND, format_version=version, arrays=arrays,
-                            meta=meta)
+        """Write the fitted generator, with its shape model embedded, to one ``.npz`` archive
+        (:func:`grainshape.generate._persist.save_generator`: ``kind="grain-generator"``,
+        format version 2, 3 with a calibration; written atomically; self-contained)."""
+        return _persist.save_generator(self, path)
 
     @classmethod
     def load(cls, path: str | os.PathLike, model=None) -> GrainGenerator:
-        """Read a generator written by :meth:`save` (format versions 1 and 2).
-
-        Parameters
-        ----------
-        path : path-like
-        model : ShapeModel, optional
-            Use this model instead of the embedded one; it must be the model the generator was
-            fitted on (checked by a fingerprint of its arrays).
-
-        Raises
-        ------
-        ModelFileError
-            Missing, truncated, corrupt or foreign file, newer format, missing arrays, an embedded
-            model that cannot be read, or a ``model`` that is not the one of the file.
-        """
-        arrays, meta, version = load_archive(path, kind=_KIND, max_version=_FORMAT_VERSION,
-                                             finite=True)
-        try:
-            copula = str(meta["copula"])
-            marginal = str(meta["marginal"])
-            n_modes = int(meta["n_modes"])
-            floor = meta["radius_floor"]
-            fingerprint = str(meta["model_fingerprint"])
-            dep_arrays = {k[4:]: v for k, v in arrays.items() if k.startswith("dep_")}
-            model_bytes = arrays["model_file"]
-            # Version 1 files knew only the paper's method.
-            normalize = meta.get("normalize") if version >= 2 else None
-            transform = str(meta.get("transform", "linear")) if version >= 2 else "linear"
-            calibrate = meta.get("calibrate") if version >= 3 else None
-            cal_arrays = {k[4:]: v for k, v in arrays.items() if k.startswith("cal_")}
-            if calibrate is not None:
-                calibrate = calibrate_names(calibrate)
-                cap_quantile = float(meta["calibration_cap_quantile"])
-        except (KeyError, TypeError, ValueError, ParameterError) as exc:
-            raise ModelFileError(path, f"grain generator file lacks or has invalid entries ({exc})"
-                                 ) from None
-        if copula not in COPULAS or marginal not in MARGINAL_KINDS:
-            raise ModelFileError(path, f"grain generator file names an unknown copula {copula!r} "
-                                       f"or marginal {marginal!r}")
-        if normalize not in NORMALIZE_OPTIONS or transform not in TRANSFORMS:
-            raise ModelFileError(path, f"grain generator file names an unknown normalize "
-                                       f"{normalize!r} or transform {transform!r}")
-        work = None
-        if normalize is not None or transform != "linear":
-            if "work_model_file" not in arrays:
-                raise ModelFileError(path, "grain generator file lacks its working model "
-                                           "(work_model_file)")
-            work = cls._read_model_bytes(path, arrays["work_model_file"], "embedded working model")
-        if model is None:
-            model = cls._read_model_bytes(path, model_bytes, "embedded shape model")
-        if _model_fingerprint(model) != fingerprint:
-            raise ModelFileError(path, "was fitted on a different shape model than the one given")
-        try:
-            gen = cls(copula=copula, marginal=marginal, n_modes=n_modes,
-                      radius_floor=None if floor is None else float(floor),
-                      normalize=normalize, transform=transform, calibrate=calibrate)
-            gen._learn_model(model, work_model=work)
-            # energy only chose n_modes at fit time; it is kept as a record.
-            energy = meta.get("energy") if version >= 2 else None
-            gen.energy = None if energy is None else float(energy)
-            dep = COPULAS[copula].from_arrays(dep_arrays)
-        except (KeyError, TypeError, ValueError, np.linalg.LinAlgError, ParameterError) as exc:
-            raise ModelFileError(path, f"grain generator file has invalid contents ({exc})") from None
-        dim = n_modes + (normalize is not None)
-        if dep.dim_ != dim:
-            raise ModelFileError(path, f"grain generator file has a {copula} model of dimension "
-                                       f"{dep.dim_} for {n_modes} modes"
-                                       + (" and the size" if normalize is not None else ""))
-        gen.dependence_ = dep
-        gen.marginals_ = (None if copula == "normal"
-                          else EmpiricalMarginal(kind=marginal).fit(gen._training()))
-        if calibrate is not None:
-            try:
-                gen.calibration_ = DescriptorCalibration.from_arrays(calibrate, cal_arrays,
-                                                                     cap_quantile)
-            except (KeyError, ParameterError) as exc:
-                raise ModelFileError(path, f"grain generator file has an invalid calibration "
-                                           f"({exc})") from None
-        return gen
-
-
-def calibrate_names(calibrate) -> tuple[str, ...] | None:
-    """The ``calibrate`` option (one name or a sequence of them) as a tuple of distinct radial
-    descriptor names, or None; the one reading of it (generator, validation study, selection)."""
-    if calibrate is None:
-        return None
-    from ..geometry import descriptor_names
-
-    names = (calibrate,) if isinstance(calibrate, str) else calibrate
-    try:
-        names = tuple(str(n) for n in names)
-    except TypeError:
-        raise ParameterError(f"`calibrate` must be descriptor names, got {calibrate!r}") from None
-    allowed = descriptor_names("radial")
-    bad = [n for n in names if n not in allowed]
-    if not names or bad or len(set(names)) != len(names):
-        raise ParameterError(f"`calibrate` must name distinct radial descriptors of "
-                             f"{allowed}, got {list(names)}")
-    return names
-
-
-def _reconstruct(model, a: np.ndarray, out: np.ndarray | None) -> np.ndarray:
-    """``model.reconstruct(a)`` for coefficients ``a (b, k)``, into ``out (b, M)`` when given.
-
-    For a :class:`~grainshape.pod.ShapeModel` (whose ``reconstruct`` is not overridden) the same
-    product ``a @ modes_[:k]`` and the same sum with ``mean_``, bit for bit, without the copies
-    and checks of the public method (the coefficients come from the fitted dependence model).
-    """
-    from ..pod import ShapeModel
-
-    if type(model).reconstruct is not ShapeModel.reconstruct:
-        return np.asarray(model.reconstruct(a), dtype=np.float64)
-    a = np.ascontiguousarray(a, dtype=np.float64)
-    modes = model.modes_[:a.shape[1]]
-    if out is None or out.shape != (a.shape[0], modes.shape[1]):
-        out = np.empty((a.shape[0], modes.shape[1]))
-    np.matmul(a, modes, out=out)
-    out += model.mean_
-    return out
+        """Read a generator written by :meth:`save` (format versions 1 to 3;
+        :func:`grainshape.generate._persist.load_generator`). ``model``: use this model instead
+        of the embedded one (checked by a fingerprint). Raises ModelFileError for a missing,
+        corrupt, foreign or newer file, or a ``model`` that is not the one of the file."""
+        return _persist.load_generator(cls, path, model)
 
 
 def open_generator(path: str | os.PathLike, reference=None, **options) -> GrainGenerator:
@@ -966,12 +582,12 @@ def open_generator(path: str | os.PathLike, reference=None, **options) -> GrainG
     from ..pod._model import _KIND as MODEL_KIND
 
     kind = archive_kind(path, what="grain generator or shape model")
-    if kind == _KIND:
+    if kind == _persist.KIND:
         if options:
             raise ParameterError(f"{os.fspath(path)} is a saved generator: its settings are fixed, "
                                  f"got options {sorted(options)}")
         return GrainGenerator.load(path)
     if kind == MODEL_KIND:
         return GrainGenerator(**options).fit(ShapeModel.load(path), reference=reference)
-    raise ModelFileError(path, f"is a grainshape {kind!r} file, expected a {_KIND!r} or "
+    raise ModelFileError(path, f"is a grainshape {kind!r} file, expected a {_persist.KIND!r} or "
                                f"{MODEL_KIND!r} file")
