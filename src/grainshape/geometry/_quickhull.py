@@ -35,18 +35,26 @@ import numpy as np
 
 try:
     import numba
+    from numba import prange
 except ImportError:         # the loops stay plain Python (tests run them on tiny inputs)
     numba = None
+    prange = range
 
 
-def _compiled(func):
+def _compiled(func=None, *, parallel: bool = False):
     """``func`` compiled by numba (machine code cached on disk), or as it is without numba."""
+    if func is None:
+        return lambda f: _compiled(f, parallel=parallel)
     if numba is None:
         return func
     try:
-        return numba.njit(nogil=True, boundscheck=False, cache=True)(func)
+        return numba.njit(nogil=True, boundscheck=False, cache=True, parallel=parallel)(func)
     except RuntimeError:    # no writable cache location: compile in every process
-        return numba.njit(nogil=True, boundscheck=False)(func)
+        return numba.njit(nogil=True, boundscheck=False, parallel=parallel)(func)
+
+
+def _threads() -> int:
+    return 1 if numba is None else numba.get_num_threads()
 
 
 #: Distance above a face plane, relative to the largest coordinate magnitude of the grain, from
@@ -374,10 +382,9 @@ def _hull_volume_one(pts, fv, normal, offset, adj, alive, head, far, fard, nxt, 
 
 
 @_compiled
-def hull_volume_loops(radii, directions, out):
-    """Convex-hull volumes of the radial point sets ``radii[j, i] * directions[i]`` of
-    ``radii (b, M)`` into ``out (b,)`` (NaN where the checks of the module docstring fail)."""
-    b, m = radii.shape
+def _hull_block(radii, directions, out, lo, hi):
+    """:func:`hull_volume_loops` of the grains ``lo .. hi - 1``, with work arrays of its own."""
+    m = radii.shape[1]
     cap = 16 * m + 64
     pts = np.empty((m, 3))
     fv = np.empty((cap, 3), dtype=np.int64)
@@ -395,7 +402,7 @@ def hull_volume_loops(radii, directions, out):
     nxt = np.empty(m, dtype=np.int64)
     vstamp = np.empty(m, dtype=np.int64)
     vedge = np.empty(m, dtype=np.int64)
-    for j in range(b):
+    for j in range(lo, hi):
         for i in range(m):
             r = radii[j, i]
             pts[i, 0] = r * directions[i, 0]
@@ -403,3 +410,25 @@ def hull_volume_loops(radii, directions, out):
             pts[i, 2] = r * directions[i, 2]
         out[j] = _hull_volume_one(pts, fv, normal, offset, adj, alive, head, far, fard, nxt,
                                   seen, queue, hz, vstamp, vedge, pending)
+
+
+@_compiled(parallel=True)
+def _hull_blocks(radii, directions, out, parts):
+    b = radii.shape[0]
+    for t in prange(parts):
+        _hull_block(radii, directions, out, t * b // parts, (t + 1) * b // parts)
+
+
+def hull_volume_loops(radii, directions, out, threads: int | None = None):
+    """Convex-hull volumes of the radial point sets ``radii[j, i] * directions[i]`` of
+    ``radii (b, M)`` into ``out (b,)`` (NaN where the checks of the module docstring fail).
+
+    The grains are shared among ``threads`` (default: numba's thread count) threads; a grain's
+    volume does not depend on which thread computes it, nor on the other grains.
+    """
+    b = radii.shape[0]
+    parts = max(1, min(_threads() if threads is None else int(threads), b // 8))
+    if parts == 1:
+        _hull_block(radii, directions, out, 0, b)
+    else:
+        _hull_blocks(radii, directions, out, parts)
