@@ -17,7 +17,7 @@ from grainshape.export import (
     reduce_vertices,
     surface_deviation,
 )
-from grainshape.export._polyhedra import _points_to_surface
+from grainshape.export._deviation import _points_to_surface
 
 # Regular icosahedron inscribed in the unit sphere: the best 12 vertices of a sphere.
 ICOSAHEDRON_VOLUME = 5.0 / 12.0 * (3 + 5**0.5) * (4 / (10 + 2 * 5**0.5) ** 0.5) ** 3
@@ -280,7 +280,7 @@ def test_two_worker_processes_give_the_serial_result(stones5):
 
 
 def test_fast_deviation_paths_agree_with_the_brute_force(stones5):
-    from grainshape.export._polyhedra import _deviation, _points_to_surface
+    from grainshape.export._deviation import _deviation, _points_to_surface
 
     for mesh in stones5[:3]:
         for red in (convex_hull(mesh), reduce_vertices(mesh, 24)):
