@@ -10,7 +10,9 @@ Usage::
 Rows (see docs/performance.md): 1 the 132 embedded stones end to end; 2 ray casting of a
 1.3 M-face mesh; 3 POD + copula fit on 1000 x 2000; 4 generating 10 000 grains with volume, area
 and mean radius; 5 writing 10 000 STL files; 6 streaming 10^5 and 10^6 generated grains
-(properties only). Times: median of several runs after a warm-up; "ratio" is baseline time /
+(properties only); 7-10 whole commands as processes (benchmarks/_commands.py): 7 generate
+10,000 grains, default generator against --preset paper in the same run; 8 analyze of the 132
+stones; 9 the 10,000-direction route; 10 grainshape demo. Times: median of several runs after a warm-up; "ratio" is baseline time /
 grainshape time (> 1: grainshape faster). Peak memory: tracemalloc peak of one separate run
 (numpy buffers included; Embree's own C++ allocations are not seen).
 """
@@ -34,6 +36,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import _baselines as base  # noqa: E402
+import _commands  # noqa: E402
 import _data  # noqa: E402
 import _kernels  # noqa: E402
 from _harness import (  # noqa: E402
@@ -48,7 +51,7 @@ from _harness import (  # noqa: E402
     timeit,
 )
 
-ALL_ROWS = ("1", "2", "3", "4", "5", "6")
+ALL_ROWS = ("1", "2", "3", "4", "5", "6", "7", "8", "9", "10")
 GIB = 1 << 30
 
 
@@ -425,13 +428,18 @@ def _normal_scores(x: np.ndarray) -> np.ndarray:
     return norm.ppf(rankdata(x) / (len(x) + 1))
 
 
-ROW_FUNCS = {"1": row1, "2": row2, "3": row3, "4": row4, "5": row5, "6": row6}
+ROW_FUNCS = {"1": row1, "2": row2, "3": row3, "4": row4, "5": row5, "6": row6,
+             "7": _commands.row7, "8": _commands.row8, "9": _commands.row9,
+             "10": _commands.row10}
 ROW_WORK = {
     "1": "132 stones end to end", "2": "ray casting of a dense mesh", "3": "POD + copula fit",
     "4": "generate grains + properties", "5": "write STL files", "6": "stream generated grains",
+    "7": "generate: default vs paper", "8": "analyze, whole process",
+    "9": "the 10,000-direction route", "10": "grainshape demo",
 }
 ROW_TARGET = {"1": "< 1 s", "2": "< 50 ms (10k dirs)", "3": "-", "4": "< 0.2 s", "5": "-",
-              "6": "< 30 s, < 1 GiB"}
+              "6": "< 30 s, < 1 GiB", "7": "<= 1.5x paper", "8": "<= 3 s", "9": "<= 10 s, 5 s",
+              "10": "<= 75 s"}
 
 
 def run(rows: list[str], cfg: Config) -> tuple[list[Row], int]:
@@ -462,7 +470,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--quick", action="store_true",
                         help="smaller sizes and fewer repeats (smoke test)")
     parser.add_argument("--rows", default=",".join(ALL_ROWS),
-                        help="comma-separated rows to run (default: all: 1,2,3,4,5,6)")
+                        help="comma-separated rows to run (default: all: 1,...,10)")
     parser.add_argument("--blas-threads", type=int, default=None, metavar="N",
                         help="limit BLAS threads to N for every row (threadpoolctl; row 3 "
                              "always measures 1 and 2)")
