@@ -29,11 +29,26 @@ from _harness import Row
 GRAINSHAPE = [sys.executable, "-m", "grainshape.cli"]
 
 
+def _env() -> dict:
+    """The environment of the timed processes: the benchmark's BLAS thread limit passed on
+    (``--blas-threads N`` limits this process through threadpoolctl, which children do not
+    inherit)."""
+    env = dict(os.environ)
+    try:
+        from threadpoolctl import threadpool_info
+    except ImportError:
+        return env
+    blas = [p["num_threads"] for p in threadpool_info() if p.get("user_api") == "blas"]
+    if blas and "OPENBLAS_NUM_THREADS" not in env:
+        env["OPENBLAS_NUM_THREADS"] = str(min(blas))
+    return env
+
+
 def _run(args: list[str]) -> tuple[float, float]:
     """(wall, CPU) seconds of one ``grainshape ARGS`` process; raises when it fails."""
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
-    done = subprocess.run(GRAINSHAPE + args, capture_output=True, text=True)
+    done = subprocess.run(GRAINSHAPE + args, capture_output=True, text=True, env=_env())
     wall = time.perf_counter() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     if done.returncode != 0:
