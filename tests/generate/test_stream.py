@@ -27,11 +27,12 @@ def model_file(synthetic_model, tmp_path_factory):
 
 @pytest.mark.parametrize("jobs", [1, 2])
 def test_sample_equals_generate_command(synthetic_model, model_file, tmp_path, jobs):
-    """``sample(10_000, rng=1)`` of the command line's default generator
+    """``sample(n, rng=1)`` of the command line's default generator
     (``workflow.default_generator``: calibrated, here on the training grains' radial meshes, as
-    a model file has no analysed scans beside it) is ``grainshape generate --count 10000 --seed
-    1``, grain for grain, for any ``--jobs``."""
-    n = 10_000
+    a model file has no analysed scans beside it) is ``grainshape generate --count n --seed
+    1``, grain for grain, for any ``--jobs``: n = 3 blocks of the stream and part of a fourth,
+    so that two workers share the blocks and the last one is cut."""
+    n = 3 * STREAM_BLOCK + 7
     out = tmp_path / "gen"
     assert main(["generate", str(model_file), "--count", str(n), "--seed", "1", "--format",
                  "none", "--properties", "basic", "--jobs", str(jobs), "--output", str(out),
