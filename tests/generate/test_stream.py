@@ -27,11 +27,12 @@ def model_file(synthetic_model, tmp_path_factory):
 
 @pytest.mark.parametrize("jobs", [1, 2])
 def test_sample_equals_generate_command(synthetic_model, model_file, tmp_path, jobs):
-    """``sample(10_000, rng=1)`` of the command line's default generator
+    """``sample(n, rng=1)`` of the command line's default generator
     (``commands.default_generator``: calibrated, here on the training grains' radial meshes, as
-    a model file has no analysed scans beside it) is ``grainshape generate --count 10000 --seed
-    1``, grain for grain, for any ``--jobs``."""
-    n = 10_000
+    a model file has no analysed scans beside it) is ``grainshape generate --count n --seed
+    1``, grain for grain, for any ``--jobs``: n = 3 blocks of the stream and part of a fourth,
+    so that two workers share the blocks and the last one is cut."""
+    n = 3 * STREAM_BLOCK + 7
     out = tmp_path / "gen"
     assert main(["generate", str(model_file), "--count", str(n), "--seed", "1", "--format",
                  "none", "--properties", "basic", "--jobs", str(jobs), "--output", str(out),
@@ -105,3 +106,27 @@ def test_report_describes_the_generator_that_was_run(tmp_path):
     # the gallery shows the first grains of that generator's stream for the seed of the run
     table, meshes = commands.generated_sample(generation.generator, count=0, seed=4, n_meshes=8)
     np.testing.assert_array_equal(meshes[7].vertices, first[7].vertices)
+
+
+def test_a_convexity_calibration_hands_its_hulls_to_the_kept_grains(synthetic_model):
+    """The calibration measures every candidate's convex hull; the kept grains carry those
+    volumes, which are exactly the hulls of their radii, in every way of drawing the stream."""
+    ds = synthetic_model.directions_
+    gen = GrainGenerator(calibrate=("convexity", "sphericity")).fit(synthetic_model)
+    grains = gen.sample(STREAM_BLOCK + 300, rng=3)                     # two blocks
+    assert grains.hull_volume is not None and grains.hull_volume.shape == (len(grains),)
+    fresh = radial_properties(grains.radii, ds, descriptors="all")
+    reused = radial_properties(grains.radii, ds, descriptors="all",
+                               hull_volume=grains.hull_volume)
+    np.testing.assert_array_equal(reused.convexity, fresh.convexity)
+    assert np.all(np.isfinite(grains.hull_volume) & (grains.hull_volume >= fresh.volume))
+    pieces = list(gen.sample_iter(len(grains), rng=3, chunk=700))
+    np.testing.assert_array_equal(np.concatenate([p.hull_volume for p in pieces]),
+                                  grains.hull_volume)
+    _, blocks = stream_blocks(len(grains), 3)
+    np.testing.assert_array_equal(gen.sample_block(blocks[1]).hull_volume,
+                                  grains.hull_volume[STREAM_BLOCK:])
+    # nothing to hand on without a calibration that needs hulls
+    assert GrainGenerator().fit(synthetic_model).sample(10, rng=3).hull_volume is None
+    sph = GrainGenerator(calibrate=("sphericity",)).fit(synthetic_model)
+    assert sph.sample(10, rng=3).hull_volume is None
