@@ -418,6 +418,6 @@ def test_benchmark_quick_row_runs_and_prints_one_table():
     assert "1 BLAS thread" in lines[header + 2] and "2 BLAS threads" in lines[header + 3]
     assert "error" not in proc.stdout and "n/a" not in proc.stdout
     assert any(ln.startswith("threadpool:") or ln.startswith("BLAS:") for ln in lines[:header])
-    bad = subprocess.run([sys.executable, str(script), "--rows", "9"], cwd=root,
+    bad = subprocess.run([sys.executable, str(script), "--rows", "99"], cwd=root,
                          capture_output=True, text=True, timeout=120)
-    assert bad.returncode == 2 and "unknown row(s) ['9']" in bad.stderr
+    assert bad.returncode == 2 and "unknown row(s) ['99']" in bad.stderr
