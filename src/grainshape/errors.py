@@ -10,6 +10,8 @@ import os
 from collections.abc import Mapping
 
 __all__ = [
+    "named_parameters",
+    "worded",
     "GrainshapeError",
     "GrainReadError",
     "MeshQualityError",
@@ -34,30 +36,56 @@ class GrainshapeError(Exception):
         as `` `name`='value' `` in the message) or None (written `` `name` ``).
 
     :meth:`worded` gives the message in another vocabulary (the command line's options), by
-    these attributes: the message is never parsed.
+    these attributes. An error raised without ``mentions`` has those its message names by the
+    convention of docs/architecture.md (every parameter in backticks, a suggested value right
+    after it as ``='value'``), read once by :func:`named_parameters`.
     """
 
     parameter: str | None = None
-    mentions: Mapping[str, str | None] = {}
+    mentions: Mapping[str, str | None] | None = None
 
     def worded(self, words: Mapping[str, str]) -> str:
         """The message with :attr:`parameter` and :attr:`mentions` said as ``words`` says them
         (``{"fmt": "--format"}``: ```fmt`='none'`` -> ``--format none``); names ``words`` does
         not hold stay as they are."""
         text = str(self)
-        name = self.parameter
-        if name is not None and name in words:
-            head = f"`{name}`"
-            at = text.find(head)
-            if at >= 0:
-                text = f"{text[:at]}{words[name]}{text[at + len(head):]}"
-        for other, value in self.mentions.items():
-            if other not in words:
-                continue
-            if value is not None:
-                text = text.replace(f"`{other}`={value!r}", f"{words[other]} {value}")
-            text = text.replace(f"`{other}`", words[other])
-        return text
+        mentions = self.mentions
+        if mentions is None:
+            mentions = named_parameters(text)
+        return worded(text, words, {**({self.parameter: None} if self.parameter else {}),
+                                    **mentions})
+
+
+def named_parameters(text: str) -> dict[str, str | None]:
+    """The parameters a message names in backticks, in order, each with the value suggested
+    right after it (```fmt`='none'`` -> ``{"fmt": "none"}``) or None."""
+    out: dict[str, str | None] = {}
+    at = 0
+    while (start := text.find("`", at)) >= 0 and (end := text.find("`", start + 1)) > 0:
+        name, at = text[start + 1:end], end + 1
+        if not name.isidentifier():
+            at = start + 1
+            continue
+        value = None
+        if text.startswith("='", end + 1):
+            close = text.find("'", end + 3)
+            value = text[end + 3:close] if close > 0 else None
+        out.setdefault(name, value)
+    return out
+
+
+def worded(text: str, words: Mapping[str, str],
+           names: Mapping[str, str | None] | None = None) -> str:
+    """``text`` with the parameters ``names`` (default: :func:`named_parameters` of ``text``,
+    a warning's) said as ``words`` says them: ```name`='value'`` -> ``word value``,
+    ```name``` -> ``word``."""
+    for name, value in (named_parameters(text) if names is None else names).items():
+        if name not in words:
+            continue
+        if value is not None:
+            text = text.replace(f"`{name}`={value!r}", f"{words[name]} {value}")
+        text = text.replace(f"`{name}`", words[name])
+    return text
 
 
 class _FileError(GrainshapeError):
@@ -67,7 +95,7 @@ class _FileError(GrainshapeError):
                  mentions: Mapping[str, str | None] | None = None):
         self.path = None if path is None else os.fspath(path)
         self.problem = problem
-        self.mentions = dict(mentions or {})
+        self.mentions = None if mentions is None else dict(mentions)
         super().__init__(problem if self.path is None else f"{self.path}: {problem}")
 
     def __reduce__(self):
@@ -112,7 +140,7 @@ class ParameterError(GrainshapeError, ValueError):
             if end > 1 and message[1:end].isidentifier():
                 parameter = message[1:end]
         self.parameter = parameter
-        self.mentions = dict(mentions or {})
+        self.mentions = None if mentions is None else dict(mentions)
 
     def __reduce__(self):
         return type(self), (str(self),), {"parameter": self.parameter,

@@ -7,6 +7,8 @@ from collections.abc import Callable, Iterable, Sequence
 
 import numpy as np
 
+from ..errors import worded
+
 __all__ = ["Console", "format_table", "print_files", "print_failures", "print_dataset_summary",
            "print_model_summary", "print_preset"]
 
@@ -18,6 +20,7 @@ class Console:
         self.quiet = quiet
         self.verbose = verbose
         self.shown: Callable[[str], str] = str  # staging folder -> destination in messages
+        self.words: dict[str, str] = {}  # library parameter -> option (cli._options.option_words)
 
     def info(self, text: str = "") -> None:
         if not self.quiet:
@@ -28,7 +31,7 @@ class Console:
             print(self.shown(text), flush=True)
 
     def warn(self, text: str) -> None:
-        print(f"warning: {self.shown(text)}", file=sys.stderr, flush=True)
+        print(f"warning: {self.shown(worded(text, self.words))}", file=sys.stderr, flush=True)
 
     def error(self, text: str) -> None:
         print(f"error: {self.shown(text)}", file=sys.stderr, flush=True)

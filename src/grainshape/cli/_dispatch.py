@@ -56,6 +56,7 @@ def _main(argv: Sequence[str] | None) -> int:
         if args.command in _NEEDS_OUTPUT and not args.output:
             raise UsageError(f"grainshape {args.command}: the option --output is required")
         console = Console(quiet=args.quiet, verbose=args.verbose)
+        console.words = option_words(parser, args.command)
         return int(COMMANDS[args.command](args, console))
     except UsageError as exc:
         print(f"{exc}\nTry 'grainshape {argv[0] if argv else ''} --help'.".replace("  ", " "),
