@@ -37,12 +37,14 @@ GENERATOR = {"copula": "gaussian", "marginal": "exact", "n_modes": None, "energy
 RECOMMENDED_OPTIONS = {"normalize": "mean_radius", "transform": "log", "energy": 0.975}
 #: The command line's default generator (``--preset calibrated``: what ``grainshape generate``,
 #: ``specimen`` and ``demo`` do without ``--preset``): size/shape separation, log radii, all
-#: modes, and the descriptor calibration of convexity and sphericity on the analysed scans'
-#: exact descriptors. It is the candidate that validated best against held-out original stones,
+#: modes, and the descriptor calibration of all seven validated descriptors (size and shape)
+#: jointly, by an exponential tilt, on the analysed scans' exact descriptors, so that it moves
+#: none that it does not target (benchmarks/materials.py). It is the candidate that validated best against held-out original stones,
 #: at the level of a perfect copy of the training stones, with no threshold fitted on them
 #: (docs/generator.md, "The default").
 CALIBRATED_OPTIONS = {"normalize": "mean_radius", "transform": "log",
-                      "calibrate": ("convexity", "sphericity")}
+                      "calibrate": ("volume", "area", "mean_radius", "elongation", "flatness",
+                                    "sphericity", "convexity")}
 #: ``--preset`` of the command line: the generator options each one sets ("paper": none, the
 #: class's defaults; "auto": chosen by held-out validation on the user's grains).
 PRESETS = {"calibrated": CALIBRATED_OPTIONS, "paper": {}, "recommended": RECOMMENDED_OPTIONS,

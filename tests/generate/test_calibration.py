@@ -144,3 +144,64 @@ def test_bad_reference(synthetic_model):
                                                       reference={"sphericity": [1, 2, 3]})
     with pytest.raises(ParameterError, match="is for a generator with `calibrate`"):
         GrainGenerator().fit(synthetic_model, reference={"sphericity": np.ones(60)})
+
+
+def test_joint_tilt_leaves_the_other_descriptors_where_the_reference_has_them():
+    # pilot: (a, b) correlated 0.8; reference: a shifted by 0.6, b as in the pilot. Calibrating
+    # a alone drags b along (the issue with calibrating a few descriptors); calibrating both
+    # keeps b where the reference has it and moves a.
+    rng = np.random.default_rng(11)
+    cov = [[1.0, 0.8], [0.8, 1.0]]
+    pilot = rng.multivariate_normal([0, 0], cov, 8000)
+    reference = np.column_stack([rng.normal(0.6, 1.0, 300), rng.normal(0.0, 1.0, 300)])
+    candidates = np.random.default_rng(12).multivariate_normal([0, 0], cov, 40000)
+    alone = DescriptorCalibration(("a",), reference[:, :1], pilot[:, :1])
+    u = np.random.default_rng(13).random(len(candidates))
+    dragged = candidates[u < alone.probability(candidates[:, :1])]
+    joint = DescriptorCalibration(("a", "b"), reference, pilot)
+    kept = _kept(joint, candidates)
+    assert np.mean(dragged[:, 1]) > 0.3                              # b moved with a
+    assert ks_2samp(dragged[:2000, 1], reference[:, 1]).pvalue < 1e-3
+    assert abs(np.mean(kept[:, 1])) < 0.05 and abs(np.std(kept[:, 1]) - 1) < 0.05
+    assert abs(np.mean(kept[:, 0]) - 0.6) < 0.05
+    for j in range(2):
+        assert ks_2samp(kept[:2000, j], reference[:, j]).pvalue > 0.05
+    assert joint.method == "tilt" and joint.target_acceptance == 0.25
+    assert joint.acceptance == pytest.approx(0.25, abs=0.01)
+    assert joint.moment_gap < 0.5 / np.sqrt(300)
+
+
+def test_tilt_follows_a_reference_piled_up_at_a_bound():
+    # a smooth gravel's convexity: a few thousandths below 1, long tail downwards
+    rng = np.random.default_rng(21)
+    pilot = 1.0 - rng.exponential(0.010, (8000, 1))
+    reference = 1.0 - rng.exponential(0.004, (60, 1))
+    cal = DescriptorCalibration(("convexity",), reference, pilot)
+    kept = _kept(cal, 1.0 - np.random.default_rng(22).exponential(0.010, (40000, 1)))
+    assert ks_2samp(pilot[:1000, 0], reference[:, 0]).pvalue < 1e-3
+    assert ks_2samp(kept[:1000, 0], reference[:, 0]).pvalue > 0.05
+
+
+def test_unreachable_reference_takes_more_candidates_and_says_how_far():
+    rng = np.random.default_rng(31)
+    pilot = rng.normal(size=(6000, 1))
+    near = DescriptorCalibration(("x",), rng.normal(0.2, 1.0, (80, 1)), pilot)
+    far = DescriptorCalibration(("x",), rng.normal(2.5, 0.5, (80, 1)), pilot)
+    assert near.target_acceptance == 0.25 and near.moment_gap < 0.5 / np.sqrt(80)
+    assert far.target_acceptance < near.target_acceptance
+    assert far.acceptance == pytest.approx(far.target_acceptance, abs=0.01)
+
+
+def test_files_without_a_method_are_the_kernel_calibration():
+    rng = np.random.default_rng(41)
+    ref, pil = rng.normal(0.3, 1.0, (100, 2)), rng.normal(size=(2000, 2))
+    old = DescriptorCalibration.from_arrays(("a", "b"), {"reference": ref, "pilot": pil}, 0.98)
+    kde = DescriptorCalibration(("a", "b"), ref, pil, method="kde")
+    assert old.method == "kde"
+    x = rng.normal(size=(50, 2))
+    np.testing.assert_array_equal(old.probability(x), kde.probability(x))
+    tilt = DescriptorCalibration(("a", "b"), ref, pil)
+    back = DescriptorCalibration.from_arrays(("a", "b"), tilt.to_arrays(), 0.98)
+    np.testing.assert_array_equal(back.probability(x), tilt.probability(x))
+    with pytest.raises(ParameterError, match="method"):
+        DescriptorCalibration(("a", "b"), ref, pil, method="nearest")

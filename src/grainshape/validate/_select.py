@@ -44,7 +44,7 @@ __all__ = ["AUTO_CANDIDATES", "Selection", "select_generator"]
 
 _ENERGIES = (0.95, 0.975, 0.99, 0.995)
 #: The descriptors of the calibrated candidates.
-CALIBRATED = ("convexity", "sphericity")
+CALIBRATED = ("volume", "area", "mean_radius", "elongation", "flatness", "sphericity", "convexity")
 #: The candidates of ``--preset auto`` (generator options); the first is the published method.
 AUTO_CANDIDATES: tuple[dict, ...] = (
     {},
