@@ -39,9 +39,9 @@ RECOMMENDED_OPTIONS = {"normalize": "mean_radius", "transform": "log", "energy":
 #: ``specimen`` and ``demo`` do without ``--preset``): size/shape separation, log radii, all
 #: modes, and the descriptor calibration of all seven validated descriptors (size and shape)
 #: jointly, by an exponential tilt, on the analysed scans' exact descriptors, so that it moves
-#: none that it does not target (benchmarks/materials.py). It is the candidate that validated best against held-out original stones,
-#: at the level of a perfect copy of the training stones, with no threshold fitted on them
-#: (docs/generator.md, "The default").
+#: none that it does not target (benchmarks/materials.py). It validated best against held-out
+#: original grains, at the level of a perfect copy of the training grains, with no threshold
+#: fitted on them (docs/generator.md, "The default").
 CALIBRATED_OPTIONS = {"normalize": "mean_radius", "transform": "log",
                       "calibrate": ("volume", "area", "mean_radius", "elongation", "flatness",
                                     "sphericity", "convexity")}

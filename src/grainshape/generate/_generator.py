@@ -8,7 +8,7 @@ a multivariate normal -- and maps them to radial functions ``r = mean + a @ mode
 **The class's default is the paper's method** (``grainshape generate --preset paper``): Gaussian
 copula, exact empirical marginals, all modes of the POD of the radii. The command line's default
 is ``CALIBRATED_OPTIONS`` of :mod:`grainshape.generate` (``--preset calibrated``: size/shape
-separation, log radii, all modes, calibrated on the scans' convexity and sphericity), the
+separation, log radii, all modes, calibrated jointly on the scans' seven descriptors), the
 generator that validated best against held-out original stones (docs/generator.md, "The
 default"). On the 132 embedded stones the paper's method matches surface, volume, mean radius,
 elongation and flatness, but not sphericity and convexity: the generated grains are rougher

@@ -1,0 +1,213 @@
+"""The whole chain on materials unlike the embedded stones: does the default generator hold?
+
+For each material -- the 132 embedded stones and the three synthetic families of
+``benchmarks/_materials.py`` (flat elongated crushed rock, smooth gravel, angular fragments) --
+the grains are analysed as ``grainshape analyze`` does (500 directions, two-stage path:
+``grainshape.radial.build_dataset``, exact descriptors of the meshes in ``properties``), then:
+
+* **1000 grains** (seed 1) of each generator fitted on all the grains -- the default
+  (``--preset calibrated``: ``workflow.default_generator``), the published method (``--preset
+  paper``) and ``--preset auto`` (``select_generator`` as the command runs it, then the picked
+  options) -- each measured on its radial mesh and compared with the material's own grains
+  (exact descriptors of the meshes): KS p of the seven descriptors, and how many pass
+  (p >= 0.05);
+* **held out**: ``select_generator`` with ``--repeats`` random 3-fold splits (default 2: 6
+  held-out thirds), 300 generated grains per part, score = mean over the parts of the worst
+  descriptor's KS D; the default, the published method, the best candidate and the oracle (the
+  training grains' own descriptors resampled: a perfect copy of them), with the oracle's spread
+  (standard deviation of its part scores over the square root of the number of parts).
+
+Usage::
+
+    nice .venv/bin/python benchmarks/materials.py                  # every material
+    nice .venv/bin/python benchmarks/materials.py --only gravel --stones-10000
+
+Every intermediate result (datasets, generated descriptors, selections) is cached in ``--cache``
+(default /tmp/grainshape-materials), keyed by the material, the generator options and the
+source of ``grainshape.generate._calibration`` (a change of the calibration recomputes what
+depends on it): a rerun prints the table at once.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import pickle
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+SEVEN = ("volume", "area", "mean_radius", "elongation", "flatness", "sphericity", "convexity")
+SHORT = {"volume": "V", "area": "S", "mean_radius": "R_m", "elongation": "I/L",
+         "flatness": "S/I", "sphericity": "sph", "convexity": "conv"}
+MATERIAL_NAMES = ("stones", "crushed", "gravel", "angular")
+
+
+class Cache:
+    """Pickles in a folder, keyed by a string (hashed); written atomically."""
+
+    def __init__(self, folder: Path):
+        self.folder = Path(folder)
+        self.folder.mkdir(parents=True, exist_ok=True)
+
+    def get(self, key: str, compute):
+        path = self.folder / f"{hashlib.sha1(key.encode()).hexdigest()[:16]}.pkl"
+        if path.exists():
+            return pickle.loads(path.read_bytes())
+        value = compute()
+        tmp = path.with_suffix(".tmp")
+        tmp.write_bytes(pickle.dumps(value))
+        tmp.replace(path)
+        return value
+
+
+def _calibration_source() -> str:
+    import grainshape.generate._calibration as cal
+
+    return hashlib.sha1(Path(cal.__file__).read_bytes()).hexdigest()[:12]
+
+
+def meshes(name: str) -> list:
+    if name == "stones":
+        from grainshape.datasets import stones
+
+        return stones()
+    import _materials
+
+    return _materials.material(name)
+
+
+def dataset(cache: Cache, name: str):
+    """The analysed grains (``grainshape analyze`` at its defaults)."""
+    from grainshape.radial import build_dataset
+
+    return cache.get(f"dataset {name} 500 two-stage",
+                     lambda: build_dataset(meshes(name), directions=500, path="two-stage"))
+
+
+def _ks(props: dict, table: dict) -> dict:
+    from scipy.stats import ks_2samp
+
+    out = {}
+    for k in SEVEN:
+        a, b = np.asarray(props[k], dtype=float), np.asarray(table[k], dtype=float)
+        r = ks_2samp(a[np.isfinite(a)], b[np.isfinite(b)])
+        out[k] = (float(r.statistic), float(r.pvalue), float(np.median(b)))
+    return out
+
+
+def selection(cache: Cache, name: str, repeats: int):
+    """``select_generator`` as ``--preset auto`` runs it (3 folds, 300 grains, seed 0), with
+    ``repeats`` random splits; the default is one of its candidates."""
+    from grainshape.validate import select_generator
+
+    ds = dataset(cache, name)
+    return cache.get(f"selection {name} {repeats} {_calibration_source()}",
+                     lambda: select_generator(ds, repeats=repeats, rng=0).to_dict())
+
+
+def generated(cache: Cache, name: str, label: str, options: dict, n: int, seed: int) -> dict:
+    """KS of ``n`` grains (seed ``seed``) of the generator ``options`` fitted on all the grains
+    (the default through ``workflow.default_generator``), and its acceptance and time."""
+    from grainshape.generate import GrainGenerator
+    from grainshape.geometry import radial_properties
+    from grainshape.pod import ShapeModel
+    from grainshape.workflow import default_generator
+
+    key = f"gen {name} {label} {sorted(options.items())} {n} {seed} {_calibration_source()}"
+
+    def compute():
+        ds = dataset(cache, name)
+        model = ShapeModel().fit(ds)
+        t0 = time.perf_counter()
+        if label == "default":
+            gen = default_generator(model, ds)
+        else:
+            ref = ({k: np.asarray(ds.properties[k]) for k in options["calibrate"]}
+                   if options.get("calibrate") else None)
+            gen = GrainGenerator(**options).fit(model, reference=ref)
+        t_fit = time.perf_counter() - t0
+        parts = []
+        for chunk in gen.sample_iter(n, seed, chunk=1000):
+            t = radial_properties(np.asarray(chunk.radii), ds.directions, descriptors=SEVEN)
+            parts.append({k: np.asarray(t.table()[k], dtype=float) for k in SEVEN})
+        t_all = time.perf_counter() - t0
+        table = {k: np.concatenate([p[k] for p in parts]) for k in SEVEN}
+        cal = gen.calibration_
+        return {"ks": _ks(ds.properties, table), "fit_s": t_fit, "total_s": t_all,
+                "acceptance": None if cal is None else cal.acceptance,
+                "moment_gap": getattr(cal, "moment_gap", None), "n_modes": gen.n_modes_}
+
+    return cache.get(key, compute)
+
+
+def main(argv=None) -> int:
+    from grainshape.generate import CALIBRATED_OPTIONS
+
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--only", action="append", choices=MATERIAL_NAMES,
+                   help="a material (repeatable; default all)")
+    p.add_argument("--repeats", type=int, default=1, help="random 3-fold splits held out")
+    p.add_argument("--stones-10000", action="store_true",
+                   help="also 10,000 grains of the default on the stones")
+    p.add_argument("--cache", default="/tmp/grainshape-materials")
+    args = p.parse_args(argv)
+    cache = Cache(Path(args.cache))
+    names = args.only or list(MATERIAL_NAMES)
+    rows, held = [], []
+    for name in names:
+        ds = dataset(cache, name)
+        t0 = time.perf_counter()
+        sel = selection(cache, name, args.repeats)
+        t_sel = time.perf_counter() - t0
+        runs = [("default", dict(CALIBRATED_OPTIONS), 1000, 1), ("paper", {}, 1000, 1),
+                (f"auto: {sel['name']}", dict(sel["options"]), 1000, 1)]
+        if name == "stones" and args.stones_10000:
+            runs.append(("default", dict(CALIBRATED_OPTIONS), 10000, 2))
+        for label, opts, n, seed in runs:
+            r = generated(cache, name, label.split(":")[0], opts, n, seed)
+            rows.append((name, len(ds.radii), label, n, r))
+            print(name, label, n, f"{r['total_s']:.0f} s", flush=True)
+        by = {row["name"]: row for row in sel["rows"]}
+        oracle = np.asarray(sel["oracle"]["fold_scores"])
+        spread = float(np.std(oracle, ddof=1) / np.sqrt(len(oracle)))
+        default_name = next(r["name"] for r in sel["rows"] if r["options"] == CALIBRATED_OPTIONS
+                            or (r["options"].get("calibrate") and
+                                tuple(r["options"]["calibrate"]) ==
+                                tuple(CALIBRATED_OPTIONS["calibrate"]) and
+                                r["options"].get("normalize") and "energy" not in r["options"]))
+        best = min(sel["rows"], key=lambda r: r["score"])
+        held.append((name, by[default_name]["score"], by["paper"]["score"], best["name"],
+                     best["score"], float(oracle.mean()), spread, len(oracle), t_sel))
+    print()
+    print("KS p against the material's own grains (exact descriptors of its meshes), generated "
+          "grains measured on their radial meshes; passes: p >= 0.05 of 7; acceptance of the "
+          "calibration")
+    print("| material (grains) | generator | n | " + " | ".join(SHORT[k] for k in SEVEN)
+          + " | passes | acceptance | time |")
+    print("|---" * (len(SEVEN) + 6) + "|")
+    for name, g, label, n, r in rows:
+        ps = [r["ks"][k][1] for k in SEVEN]
+        cells = [(f"**{p:.2g}**" if p < 0.05 else f"{p:.2g}") for p in ps]
+        acc = "" if r["acceptance"] is None else f"{r['acceptance']:.3f}"
+        print(f"| {name} ({g}) | {label} | {n} | " + " | ".join(cells)
+              + f" | {sum(p >= 0.05 for p in ps)} | {acc} | {r['total_s']:.0f} s |")
+    print()
+    print(f"Held out: {args.repeats} x 3 folds, 300 generated grains per part; score = mean over "
+          "the parts of the worst descriptor's KS D (lower is better); oracle: the training "
+          "grains resampled, +- its standard error over the parts")
+    print("| material | default | paper | best candidate | best | oracle | default - best | "
+          "at the best (<= oracle s.e.) |")
+    print("|---|---|---|---|---|---|---|---|")
+    for name, d, pa, bname, b, o, s, _parts, _ in held:
+        print(f"| {name} | {d:.3f} | {pa:.3f} | {bname} | {b:.3f} | {o:.3f} +- {s:.3f} | "
+              f"{d - b:+.3f} | {'yes' if d - b <= s else 'no'} |")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
