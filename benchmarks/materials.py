@@ -11,16 +11,16 @@ the grains are analysed as ``grainshape analyze`` does (500 directions, two-stag
   options) -- each measured on its radial mesh and compared with the material's own grains
   (exact descriptors of the meshes): KS p of the seven descriptors, and how many pass
   (p >= 0.05);
-* **held out**: ``select_generator`` with ``--repeats`` random 3-fold splits (default 2: 6
-  held-out thirds), 300 generated grains per part, score = mean over the parts of the worst
+* **held out**: ``select_generator`` with ``--repeats`` random 3-fold splits (default 1, as
+  ``--preset auto`` runs: 3 held-out thirds), 300 generated grains per part, score = mean over the parts of the worst
   descriptor's KS D; the default, the published method, the best candidate and the oracle (the
   training grains' own descriptors resampled: a perfect copy of them), with the oracle's spread
   (standard deviation of its part scores over the square root of the number of parts).
 
 Usage::
 
-    nice .venv/bin/python benchmarks/materials.py                  # every material
-    nice .venv/bin/python benchmarks/materials.py --only gravel --stones-10000
+    nice .venv/bin/python benchmarks/materials.py --stones-10000   # every material, ~50 min
+    nice .venv/bin/python benchmarks/materials.py --only gravel
 
 Every intermediate result (datasets, generated descriptors, selections) is cached in ``--cache``
 (default /tmp/grainshape-materials), keyed by the material, the generator options and the
