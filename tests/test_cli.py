@@ -294,7 +294,7 @@ def test_analyze_point_clouds(tmp_path, capsys):
 def test_default_preset_is_calibrated_and_paper_is_the_published_method(study, tmp_path):
     """No --preset: size/shape separation, log radii, all modes, calibrated on the scans;
     --preset paper: the method as published; --calibrate none switches the calibration off."""
-    from grainshape.generate import GrainGenerator
+    from grainshape.generate import CALIBRATED_OPTIONS, GrainGenerator
 
     runs = {"default": [], "paper": ["--preset", "paper"], "uncalibrated": ["--calibrate", "none"]}
     gens = {}
@@ -307,7 +307,7 @@ def test_default_preset_is_calibrated_and_paper_is_the_published_method(study, t
         assert used["preset"] == ("paper" if name == "paper" else "calibrated")
     default, paper, uncalibrated = gens["default"], gens["paper"], gens["uncalibrated"]
     assert (default.normalize, default.transform, default.calibrate) == (
-        "mean_radius", "log", ("convexity", "sphericity"))
+        "mean_radius", "log", CALIBRATED_OPTIONS["calibrate"])
     assert default.energy is None and default.n_modes_ == paper.n_modes_   # all modes
     assert paper.is_paper_method and paper.calibrate is None
     assert (uncalibrated.normalize, uncalibrated.transform, uncalibrated.calibrate) == (

@@ -64,10 +64,12 @@ _RIDGE = 1e-4
 _NEWTON_STEPS = 200
 
 
-def min_grains(n_descriptors: int) -> int:
+def min_grains(n_descriptors: int, method: str = "tilt") -> int:
     """The fewest grains (with finite values) a calibration on ``n_descriptors`` descriptors is
-    fitted on: its kernel density needs a non-singular covariance, so more than ``d + 1``."""
-    return int(n_descriptors) + 2
+    fitted on: the tilt estimates a mean and a variance per descriptor, whatever their number
+    (4, as many as the kernel calibration of two descriptors needed); a kernel density needs
+    a non-singular covariance, so more than ``d + 1``."""
+    return 4 if method == "tilt" else int(n_descriptors) + 2
 
 
 class DescriptorCalibration:
@@ -99,15 +101,15 @@ class DescriptorCalibration:
                                  f"arrays, got shapes {ref.shape} and {pil.shape}")
         ref = ref[np.all(np.isfinite(ref), axis=1)]
         pil = pil[np.all(np.isfinite(pil), axis=1)]
-        if min(len(ref), len(pil)) < min_grains(d):
+        if method not in METHODS:
+            raise ParameterError(f"calibration `method` must be one of {METHODS}, got {method!r}")
+        if min(len(ref), len(pil)) < min_grains(d, method):
             raise ParameterError(f"calibration on {self.names} needs more than "
-                                 f"{min_grains(d) - 1} reference "
+                                 f"{min_grains(d, method) - 1} reference "
                                  f"grains and pilot grains with finite values, got {len(ref)} and "
                                  f"{len(pil)}")
         if not 0.0 < cap_quantile <= 1.0:
             raise ParameterError(f"`cap_quantile` must be in (0, 1], got {cap_quantile!r}")
-        if method not in METHODS:
-            raise ParameterError(f"calibration `method` must be one of {METHODS}, got {method!r}")
         self.reference = ref
         self.pilot = pil
         self.cap_quantile = float(cap_quantile)
