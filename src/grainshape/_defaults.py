@@ -38,12 +38,14 @@ RECOMMENDED_OPTIONS = {"normalize": "mean_radius", "transform": "log", "energy":
 #: The default generator of every command (``--preset calibrated``: what ``generate``,
 #: ``specimen``, ``validate``, ``report`` and ``demo`` use without ``--preset``, and the library's
 #: ``commands`` functions; ``generate.resolve_preset``): size/shape separation, log radii, all
-#: modes, and the descriptor calibration of convexity and sphericity on the analysed scans'
-#: exact descriptors. It is the candidate that validated best against held-out original stones,
-#: at the level of a perfect copy of the training stones, with no threshold fitted on them
-#: (docs/generator.md, "The default").
+#: modes, and the descriptor calibration of all seven validated descriptors (size and shape)
+#: jointly, by an exponential tilt, on the analysed scans' exact descriptors, so that it moves
+#: none that it does not target (benchmarks/materials.py). It validated best against held-out
+#: original grains, at the level of a perfect copy of the training grains, with no threshold
+#: fitted on them (docs/generator.md, "The default").
 CALIBRATED_OPTIONS = {"normalize": "mean_radius", "transform": "log",
-                      "calibrate": ("convexity", "sphericity")}
+                      "calibrate": ("volume", "area", "mean_radius", "elongation", "flatness",
+                                    "sphericity", "convexity")}
 #: ``--preset``: the generator options each one sets ("paper": none, the class's defaults;
 #: "auto": chosen by held-out validation on the user's grains), resolved by
 #: ``grainshape.generate.resolve_preset``.
