@@ -6,7 +6,7 @@ the grains are analysed as ``grainshape analyze`` does (500 directions, two-stag
 ``grainshape.radial.build_dataset``, exact descriptors of the meshes in ``properties``), then:
 
 * **1000 grains** (seed 1) of each generator fitted on all the grains -- the default
-  (``--preset calibrated``: ``workflow.default_generator``), the published method (``--preset
+  (``--preset calibrated``: ``commands.default_generator``), the published method (``--preset
   paper``) and ``--preset auto`` (``select_generator`` as the command runs it, then the picked
   options) -- each measured on its radial mesh and compared with the material's own grains
   (exact descriptors of the meshes): KS p of the seven descriptors, and how many pass
@@ -112,11 +112,11 @@ def selection(cache: Cache, name: str, repeats: int):
 
 def generated(cache: Cache, name: str, label: str, options: dict, n: int, seed: int) -> dict:
     """KS of ``n`` grains (seed ``seed``) of the generator ``options`` fitted on all the grains
-    (the default through ``workflow.default_generator``), and its acceptance and time."""
+    (the default through ``commands.default_generator``), and its acceptance and time."""
     from grainshape.generate import GrainGenerator
     from grainshape.geometry import radial_properties
     from grainshape.pod import ShapeModel
-    from grainshape.workflow import default_generator
+    from grainshape.commands import default_generator
 
     key = f"gen {name} {label} {sorted(options.items())} {n} {seed} {_calibration_source()}"
 

@@ -33,7 +33,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("specimen",),
     ("mechanics",),
     ("plot", "report", "figures"),
-    ("commands", "workflow"),
+    ("commands",),
     ("cli", "__main__"),
 )
 

@@ -170,7 +170,7 @@ def study_report(path: str | os.PathLike, *, dataset, model, study, generator,
     heldout, harmonics : HeldoutStudy, HarmonicsComparison, optional
         Tables of the shape-model section.
     example : dict, optional
-        Data of the radial-sampling figure (``workflow.example_grain``).
+        Data of the radial-sampling figure (``commands.example_grain``).
     figure_folder : path-like
         Where the figure files go (``<stem>.<figure_format>``).
     figure_format : {"png", "svg", "pdf"}
