@@ -113,10 +113,10 @@ def selection(cache: Cache, name: str, repeats: int):
 def generated(cache: Cache, name: str, label: str, options: dict, n: int, seed: int) -> dict:
     """KS of ``n`` grains (seed ``seed``) of the generator ``options`` fitted on all the grains
     (the default through ``commands.default_generator``), and its acceptance and time."""
+    from grainshape.commands import default_generator
     from grainshape.generate import GrainGenerator
     from grainshape.geometry import radial_properties
     from grainshape.pod import ShapeModel
-    from grainshape.commands import default_generator
 
     key = f"gen {name} {label} {sorted(options.items())} {n} {seed} {_calibration_source()}"
 
