@@ -145,7 +145,7 @@ def _add_generate_options(p: argparse.ArgumentParser, d: dict) -> None:
          help="descriptor calibration, e.g. 'convexity,sphericity': keep candidates with the "
               "probability that brings these descriptors to the analysed grains' (the exact "
               "descriptors of the scans in the analysis folder; docs/generator.md; a convex "
-              "hull per candidate, about 3 candidates per grain); 'none': no calibration (the "
+              "hull per candidate, 4 to 20 candidates per grain); 'none': no calibration (the "
               "fastest stream, e.g. for 10^6 grains)")
     _add_preset_option(p, g, d["preset"])
 
