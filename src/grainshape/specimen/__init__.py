@@ -10,7 +10,8 @@
 * :func:`sieve_analysis`, :func:`write_sieve_analysis` - ``grainshape sieve``.
 * :func:`draw_specimen`, :func:`specimen` - grains to a grading curve by mass (``grainshape
   specimen``), with rigid-body data and DEM exports; shapes per size class drawn conditionally
-  on relative size (:func:`relative_size`, :func:`relative_classes`) or independently.
+  on relative size (:func:`relative_size`, :func:`relative_classes`) or independently;
+  :func:`draw_originals` / :func:`original_grains`: a specimen of the real grains themselves.
 
 User documentation: docs/dem.md.
 """
@@ -36,7 +37,15 @@ from ._run import (
     write_sieve_analysis,
 )
 from ._sieve import caliper_dimensions, sieve_size, sieve_sizes
-from ._specimen import SHAPE_MODES, Specimen, draw_specimen, relative_classes, relative_size
+from ._specimen import (
+    SHAPE_MODES,
+    Specimen,
+    draw_originals,
+    draw_specimen,
+    original_grains,
+    relative_classes,
+    relative_size,
+)
 
 __all__ = [
     "sieve_size",
@@ -56,6 +65,8 @@ __all__ = [
     "staged_output",
     "Specimen",
     "draw_specimen",
+    "draw_originals",
+    "original_grains",
     "SHAPE_MODES",
     "relative_size",
     "relative_classes",

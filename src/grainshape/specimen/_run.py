@@ -292,14 +292,16 @@ def specimen(model, grading, *, output, density: float, mass: float | None = Non
              figure_format: str = _d.SPECIMEN["figure_format"],
              shapes: str = _d.SPECIMEN["shapes"],
              progress: Callable[[str], Progress] | None = None,
-             transactional: bool = True) -> SpecimenRun:
+             transactional: bool = True, source: str = "generator") -> SpecimenRun:
     """Generate a graded specimen from a model (``model.npz``, ``generator.npz`` or an analysis
     folder) and write it into ``output``; see docs/dem.md for the files and their frames.
 
     ``shapes``: ``"conditional"`` (each size class's shapes drawn at its relative size) or
     ``"independent"`` (:func:`~grainshape.specimen.draw_specimen`). Everything is checked and
     drawn before the first file is written; the output folder is replaced only by a complete
-    result.
+    result. ``source="originals"``: the grains are the real grains of ``model`` themselves
+    (:func:`~grainshape.specimen.original_grains`, drawn by
+    :func:`~grainshape.specimen.draw_originals`); ``options`` are not used then.
     """
     from .. import export
     from ..geometry import property_columns, radial_properties
@@ -318,16 +320,27 @@ def specimen(model, grading, *, output, density: float, mass: float | None = Non
         raise ParameterError(f"`figure_format` must be png, svg or pdf, got {figure_format!r}")
     target = grading_of(grading)
     target.check_complete()
-    generator = open_model_generator(model, options)
-    sp = draw_specimen(generator, target, density=density, mass=mass, count=count, rng=seed,
-                       shapes=shapes, progress=bar("sieve sizes"))
-    ds = generator.model_.directions_
-    meshes = [radial_mesh(r, ds, name=n, unit=sp.unit).with_(source="generated")
-              for r, n in zip(sp.radii, sp.names, strict=True)]
-    # the usual columns and the opt-in mass and sieve_size of the registry; the sieve sizes
-    # are those the draw measured (registry's sieve_size on each shape) and scaled to
-    table = radial_properties(sp.radii, ds, descriptors=("all", "mass"), unit=sp.unit,
-                              parameters={"density": density}).table()
+    if source == "originals":
+        from ..geometry import descriptors
+        from ._specimen import draw_originals, original_grains
+
+        sp = draw_originals(original_grains(model), target, density=density, mass=mass,
+                            count=count, rng=seed, shapes=shapes, progress=bar("sieve sizes"))
+        meshes = sp.meshes
+        table = descriptors(meshes, extra=("mass",), parameters={"density": density}).table()
+    elif source == "generator":
+        generator = open_model_generator(model, options)
+        sp = draw_specimen(generator, target, density=density, mass=mass, count=count,
+                           rng=seed, shapes=shapes, progress=bar("sieve sizes"))
+        ds = generator.model_.directions_
+        meshes = [radial_mesh(r, ds, name=n, unit=sp.unit).with_(source="generated")
+                  for r, n in zip(sp.radii, sp.names, strict=True)]
+        # the usual columns and the opt-in mass and sieve_size of the registry; the sieve
+        # sizes are those the draw measured (registry's sieve_size on each shape), scaled
+        table = radial_properties(sp.radii, ds, descriptors=("all", "mass"), unit=sp.unit,
+                                  parameters={"density": density}).table()
+    else:
+        raise ParameterError(f"`source` must be generator or originals, got {source!r}")
     table["sieve_size"] = sp.sieve_size_mm
     columns = {k: np.asarray(table[k], dtype=np.float64) if k in table
                else np.zeros(len(sp.names)) for k in property_columns(extra=SPECIMEN_COLUMNS)}
