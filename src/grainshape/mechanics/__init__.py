@@ -1,0 +1,46 @@
+"""Mechanical tests of specimens in real DEM engines: settle, repose, shear.
+
+* :func:`run_test` (``grainshape mechanics SPECIMEN --test ... --engine ...``): one test of a
+  specimen folder in one engine, written to a result folder (``mechanics.csv``,
+  ``parameters.csv``, ``state.json``, ``mechanics.png``, the engine's input and log files);
+  :class:`MechanicsResult`.
+* The tests (definitions of the measures: module ``_measures``): **settle** (porosity of the
+  central region, mean coordination number), **repose** (angle of repose of a heap left by a
+  lifted box, fitted on its free surface), **shear** (direct shear at two normal stresses: peak
+  and residual friction angles, dilatancy angle).
+* Engines: LMGC90 (``compas-lmgc90``, rigid convex polyhedra, non-smooth contact dynamics) for
+  all three; LIGGGHTS (multi-sphere clumps, Hertz) for settle and repose (:data:`ENGINES_OF`
+  and the reason for shear).
+* :class:`MechanicsError`: a test that cannot run or failed, naming engine, test, specimen.
+
+User documentation: docs/dem.md, section 11.
+"""
+
+from ._measures import central_coordination, central_porosity, repose_angle, shear_measures
+from ._run import MECHANICS_COLUMNS, MechanicsResult, run_test
+from ._setup import (
+    ENGINES,
+    ENGINES_OF,
+    TESTS,
+    MechanicsError,
+    Parameter,
+    default_parameters,
+    read_specimen,
+)
+
+__all__ = [
+    "run_test",
+    "MechanicsResult",
+    "MECHANICS_COLUMNS",
+    "MechanicsError",
+    "Parameter",
+    "TESTS",
+    "ENGINES",
+    "ENGINES_OF",
+    "default_parameters",
+    "read_specimen",
+    "central_porosity",
+    "central_coordination",
+    "repose_angle",
+    "shear_measures",
+]

@@ -1,0 +1,231 @@
+"""What a mechanical test runs on: the specimen's grains, the box, and every parameter with its
+reason (written to ``parameters.csv`` of each run).
+
+A specimen folder is one written by ``grainshape specimen`` (``--source generator`` or
+``originals``) with a mesh format (``--format stl|obj|ply``): its mesh files are the grains,
+``properties.csv`` gives their unit and masses (hence the density). The engines' own grain
+models are made here: convex polyhedra of at most ``max_vertices`` hull vertices for LMGC90,
+multi-sphere clumps for LIGGGHTS.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import GrainReadError, GrainshapeError, ParameterError
+
+__all__ = ["MechanicsError", "Parameter", "SpecimenGrains", "read_specimen", "TESTS", "ENGINES",
+           "ENGINES_OF", "default_parameters", "check_parameters"]
+
+#: The tests, and the engines that run each (docs/dem.md, section 11).
+TESTS = ("settle", "repose", "shear")
+ENGINES = ("lmgc90", "liggghts")
+ENGINES_OF = {"settle": ("lmgc90", "liggghts"), "repose": ("liggghts",), "shear": ()}
+
+
+class MechanicsError(GrainshapeError):
+    """A mechanical test cannot run or failed: the message names the engine, the test and the
+    specimen folder, and says why (a missing engine, a crash, no rest within the step limit,
+    an impossible parameter)."""
+
+    def __init__(self, engine: str, test: str, specimen, problem: str):
+        self.engine, self.test, self.problem = engine, test, problem
+        self.specimen = None if specimen is None else str(specimen)
+        super().__init__(f"{engine} {test} test of {self.specimen}: {problem}")
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """One material or numerical parameter of a run: value, unit and why this value."""
+
+    name: str
+    value: object
+    unit: str
+    reason: str
+
+
+@dataclass(frozen=True)
+class SpecimenGrains:
+    """The grains of a specimen folder, in metres, centred on their volume centroids."""
+
+    folder: Path
+    meshes: list                 # TriangleMesh, unit "m", centroid at 0
+    names: list
+    mass_kg: np.ndarray
+    density: float               # kg/m^3
+    d_max: float                 # largest grain dimension (m): the largest vertex span
+    d50: float                   # median equivalent diameter by mass (m)
+    notes: list = field(default_factory=list)
+
+    @property
+    def n(self) -> int:
+        return len(self.meshes)
+
+
+def read_specimen(folder, *, engine: str = "", test: str = "") -> SpecimenGrains:
+    """The grains of a ``grainshape specimen`` folder (mesh files and ``properties.csv``)."""
+    from ..geometry import mass_properties
+    from ..specimen import read_grain_set, unit_to_mm
+
+    folder = Path(folder)
+    props = folder / "properties.csv"
+    if not folder.is_dir() or not props.is_file():
+        raise MechanicsError(engine, test, folder, "not a specimen folder (no properties.csv; "
+                                                   "grainshape specimen --format stl writes one)")
+    try:
+        with open(props, newline="", encoding="utf-8") as handle:
+            rows = list(csv.DictReader(handle))
+        mass = np.array([float(r["mass"]) for r in rows])
+        unit = {r["unit"] for r in rows}
+    except (OSError, KeyError, ValueError, csv.Error) as exc:
+        raise MechanicsError(engine, test, folder, f"properties.csv has no readable mass and "
+                                                   f"unit columns ({exc})") from None
+    try:
+        gs = read_grain_set(folder)
+    except GrainshapeError as exc:
+        raise MechanicsError(engine, test, folder, f"its grains cannot be read: {exc}") from None
+    if gs.meshes is None or len(gs.meshes) != len(rows):
+        raise MechanicsError(engine, test, folder,
+                             f"{0 if gs.meshes is None else len(gs.meshes)} mesh files for "
+                             f"{len(rows)} rows of properties.csv (write the specimen with "
+                             "--format stl, obj or ply)")
+    k = unit_to_mm(gs.unit or (unit.pop() if len(unit) == 1 else ""),
+                   what=f"the grains of {folder}") * 1e-3
+    order = {n: i for i, n in enumerate(r["name"] for r in rows)}
+    if set(order) != set(gs.names):
+        raise GrainReadError(props, "names grains other than the folder's mesh files")
+    mp = mass_properties(gs.meshes)
+    meshes = []
+    for m, c in zip(gs.meshes, np.asarray(mp.centroid), strict=True):
+        meshes.append(m.with_(vertices=(m.vertices - c) * k, unit="m"))
+    vol = np.asarray(mp.volume) * k ** 3
+    m_sorted = mass[[order[n] for n in gs.names]]
+    density = float(np.median(m_sorted / vol))
+    span = max(float(np.ptp(m.vertices, axis=0).max()) for m in meshes)
+    d_eq = (6 * vol / math.pi) ** (1 / 3)
+    o = np.argsort(d_eq)
+    cum = np.cumsum(m_sorted[o]) / m_sorted.sum()
+    d50 = float(d_eq[o][np.searchsorted(cum, 0.5)])
+    return SpecimenGrains(folder=folder, meshes=meshes, names=list(gs.names), mass_kg=m_sorted,
+                          density=density, d_max=span, d50=d50)
+
+
+def default_parameters(test: str, engine: str, grains: SpecimenGrains) -> dict:
+    """Every parameter of a run with its reason (``name -> Parameter``)."""
+    d = grains.d_max
+    column = max(2.0 * d, (float(np.sum(grains.mass_kg)) / grains.density / 0.6) ** (1 / 3))
+    p = [
+        Parameter("density", grains.density, "kg/m^3", "the specimen's (properties.csv mass "
+                  "over the exact mesh volume)"),
+        Parameter("friction", 0.6, "-", "Coulomb coefficient grain-grain (31 deg): granite "
+                  "ballast surfaces, 0.5-0.7 in the ballast DEM literature; the same for every "
+                  "shape, so that shape is the only difference between specimens"),
+        Parameter("wall_friction", 0.3, "-", "box walls: smoother than the grains, as steel "
+                  "boxes of laboratory tests"),
+        Parameter("plate_friction", 0.9, "-", "the rough base plate of the heap (repose): grains "
+                  "do not slide on it, so the heap's toe is set by grain-grain contacts"),
+        Parameter("gravity", 9.81, "m/s^2", "Earth"),
+        Parameter("box_width", 3.0 * d if test != "repose" else column, "m",
+                  "settle: 3 d_max, so that the central region (inset d_max / 2 from every "
+                  "wall) is 2 d_max wide" if test != "repose" else
+                  "repose: the column the box holds before it is lifted, about as tall as "
+                  "wide ((V_grains / 0.6)^(1/3), at least 2 d_max)"),
+        Parameter("inset", 0.5 * d, "m", "the central region keeps this distance from the walls, "
+                  "the floor and the bed's top: the layer ordered by a flat wall is about half "
+                  "a grain thick"),
+        Parameter("d_max", d, "m", "the largest grain dimension of the specimen (vertex span)"),
+        Parameter("n_grains", grains.n, "-", "the specimen's"),
+        Parameter("ke_stop", 1e-5, "-", "stopping rule: the run stops when the kinetic energy "
+                  "is under this fraction of m_total g d50 (the energy of the whole specimen "
+                  "lifted by one median grain size) at a check"),
+    ]
+    if test == "shear":
+        p += [
+            Parameter("normal_stress", (10e3, 30e3), "Pa", "two normal stresses, as ballast "
+                      "under a sleeper at low confinement (10-30 kPa) in large direct shear "
+                      "boxes"),
+            Parameter("shear_box", 5.0 * d, "m", "width and length 5 d_max (the least width for "
+                      "a direct shear box of grains of size d_max)"),
+            Parameter("shear_displacement", 0.15, "-", "final shear displacement over the box "
+                      "length: past the peak, into the residual state"),
+            Parameter("shear_speed", 0.05, "m/s", "quasi-static: a grain moves 1/20 of its "
+                      "size in the time it takes to fall its size under gravity"),
+        ]
+    if engine == "liggghts":
+        p += [
+            Parameter("young", 5e7, "Pa", "Hertz contacts soft enough for a time step of ~4e-5 "
+                      "s at these sizes; overlaps at rest under 1 % of a sphere radius "
+                      "(measured, docs/dem.md section 10)"),
+            Parameter("poisson", 0.3, "-", "rock"),
+            Parameter("restitution", 0.3, "-", "impacts of angular rock are strongly "
+                      "dissipative; a quasi-static deposition"),
+            Parameter("dt_fraction", 0.2, "-", "time step: 0.2 of the Rayleigh time of the "
+                      "smallest sphere (LIGGGHTS' usual bound 0.2-0.3)"),
+            Parameter("clump_error", 0.15, "-", "each clump's volume and principal moments "
+                      "within 15 % of its grain's (export.clump_spheres, at most 12 spheres on a "
+                      "20-cell grid: volume within 0.3 %, measured; 0.25 s per grain)"),
+            Parameter("rolling_friction", 0.0, "-", "none: shape alone resists rolling (a "
+                      "sphere rolls freely), which is what the tests compare"),
+        ]
+    else:
+        p += [
+            Parameter("max_vertices", 24, "-", "convex hull reduced to 24 vertices: hull volume "
+                      "within ~10 % (docs/dem.md section 1) at half the contact cost of 64"),
+            Parameter("theta", 0.5, "-", "LMGC90's theta method, mid-point (energy "
+                      "conserving between impacts)"),
+            Parameter("alert", 1e-3, "m", "contact detection distance, fixed by compas-lmgc90"),
+            Parameter("dt_alert", 0.8, "-", "time step: a grain moves at most 0.8 of the alert "
+                      "distance per step at the highest speed of the run (free fall from the "
+                      "top of the column), so no contact is missed"),
+            Parameter("restitution", 0.0, "-", "IQS_CLB: inelastic impacts (the law of LMGC90's "
+                      "ballast studies)"),
+        ]
+    return {x.name: x for x in p}
+
+
+def check_parameters(test: str, engine: str, grains: SpecimenGrains, params: dict) -> None:
+    """Refuse impossible settings with the reason, before any engine starts."""
+    if test not in TESTS:
+        raise ParameterError(f"`test` must be one of {', '.join(TESTS)}, got {test!r}")
+    if engine not in ENGINES:
+        raise ParameterError(f"`engine` must be one of {', '.join(ENGINES)}, got {engine!r}")
+    if engine not in ENGINES_OF[test]:
+        raise MechanicsError(engine, test, grains.folder, _NOT_IN[engine, test])
+    for name in ("box_width", "shear_box"):
+        if name in params and not params[name].value > grains.d_max:
+            raise MechanicsError(engine, test, grains.folder,
+                                 f"{name} {params[name].value:.4g} m is not larger than the "
+                                 f"largest grain ({grains.d_max:.4g} m)")
+    if "normal_stress" in params:
+        s = params["normal_stress"].value
+        if len(s) < 2 or not all(np.isfinite(x) and x > 0 for x in s):
+            raise MechanicsError(engine, test, grains.folder,
+                                 f"the normal stresses must be two or more positive values in "
+                                 f"Pa, got {s}")
+    for name in ("friction", "wall_friction", "plate_friction"):
+        v = params[name].value
+        if not (np.isfinite(v) and v >= 0):
+            raise MechanicsError(engine, test, grains.folder, f"{name} must be >= 0, got {v}")
+
+
+#: Why an engine does not run a test.
+_NOT_IN = {
+    ("lmgc90", "repose"): (
+        "not built yet in LMGC90: the binding can drive walls (Solver.apply_velocity takes a "
+        "velocity or a time function per body, so a box can be lifted), but the lifted-box "
+        "run is not written; the repose test runs in LIGGGHTS"),
+    ("lmgc90", "shear"): (
+        "not built yet: the binding can impose a force on a lid (Solver.apply_force) and a "
+        "velocity on the upper half box (Solver.apply_velocity), which a direct shear test "
+        "needs, but the shear run is not written"),
+    ("liggghts", "shear"): (
+        "not run in LIGGGHTS: a direct shear test needs a lid held at a constant normal "
+        "stress, and this LIGGGHTS 3.8.0 build has no stress-controlled wall "
+        "(mesh/surface/stress/servo is not in `liggghts -h`); the shear test runs in LMGC90, "
+        "whose binding imposes a force on the lid (Solver.apply_force)"),
+}

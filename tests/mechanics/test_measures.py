@@ -1,0 +1,60 @@
+"""The measures of the mechanical tests against closed forms."""
+
+import math
+
+import numpy as np
+import pytest
+
+from grainshape.mechanics import (
+    central_coordination,
+    central_porosity,
+    repose_angle,
+    shear_measures,
+)
+
+
+@pytest.mark.parametrize("angle", [15.0, 30.0, 40.0])
+def test_repose_angle_of_a_cone_of_points(angle):
+    rng = np.random.default_rng(1)
+    r = 0.5 * np.sqrt(rng.random(40_000))
+    t = rng.random(40_000) * 2 * math.pi
+    h = (0.5 - r) * math.tan(math.radians(angle))
+    pts = np.column_stack([2 + r * np.cos(t), -1 + r * np.sin(t), h])
+    found, rings = repose_angle(pts, (2.0, -1.0), d50=0.04)
+    assert found == pytest.approx(angle, abs=0.5)
+    assert rings[:, 2].sum() >= 3
+
+
+def test_repose_angle_of_too_few_points_is_nan():
+    found, _ = repose_angle(np.array([[0.0, 0.0, 1.0], [0.1, 0.0, 0.5]]), (0, 0), d50=0.1)
+    assert math.isnan(found)
+
+
+def test_porosity_of_a_solid_cube_in_the_region():
+    # the region is [0.1, 0.9]^2 x [0.1, 2 * median(z) - 0.1]; a cube [0.3, 0.7]^3 inside
+    positions = np.array([[0.5, 0.5, 0.5]] * 3)
+
+    def inside(p):
+        return np.all((p >= 0.3) & (p <= 0.7), axis=1)
+
+    por, err, a, b = central_porosity(inside, [0, 0, 0], [1, 1, 5], positions, 0.1,
+                                      n_points=200_000)
+    region = np.prod(np.asarray(b) - np.asarray(a))
+    assert region == pytest.approx(0.8 * 0.8 * 0.8)
+    assert por == pytest.approx(1 - 0.4 ** 3 / region, abs=4 * err)
+
+
+def test_coordination_counts_pairs_once_in_the_region():
+    p = np.array([[0.5, 0.5, 0.5], [0.5, 0.5, 0.6], [0.05, 0.5, 0.5]])
+    z, n = central_coordination([[0, 1], [1, 0], [0, 2]], [0, 0, 0], [1, 1, 2], p, 0.1)
+    assert n == 2 and z == pytest.approx((2 + 1) / 2)
+
+
+def test_shear_measures_of_a_known_curve():
+    u = np.linspace(0, 0.03, 301)
+    ratio = np.where(u < 0.01, 0.9 * u / 0.01, 0.9 - 0.3 * np.minimum((u - 0.01) / 0.01, 1))
+    h = 0.1 + np.where(u < 0.01, -0.05 * u, -0.0005 + 0.2 * (np.minimum(u, 0.02) - 0.01))
+    m = shear_measures(u, ratio * 2e4, h, 2e4)
+    assert m["peak_friction_angle"] == pytest.approx(math.degrees(math.atan(0.9)), abs=0.05)
+    assert m["residual_friction_angle"] == pytest.approx(math.degrees(math.atan(0.6)), abs=0.05)
+    assert m["dilatancy_angle"] == pytest.approx(math.degrees(math.atan(0.2)), abs=0.2)
