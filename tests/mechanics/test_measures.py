@@ -26,7 +26,7 @@ def test_repose_angle_of_a_cone_of_points(angle):
 
 
 def test_repose_angle_of_too_few_points_is_nan():
-    found, _ = repose_angle(np.array([[0.0, 0.0, 1.0], [0.1, 0.0, 0.5]]), (0, 0), d50=0.1)
+    found, _ = repose_angle(np.array([[0.0, 0.0, 1.0], [0.01, 0.0, 0.5]]), (0, 0), d50=0.1)
     assert math.isnan(found)
 
 

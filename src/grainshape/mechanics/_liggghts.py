@@ -52,15 +52,16 @@ fix m1 all property/global youngsModulus peratomtype {young!r} {young!r}
 fix m2 all property/global poissonsRatio peratomtype {poisson!r} {poisson!r}
 fix m3 all property/global coefficientRestitution peratomtypepair 2 {e!r} {e!r} {e!r} {e!r}
 fix m4 all property/global coefficientFriction peratomtypepair 2 {mu!r} {muw!r} {muw!r} {mup!r}
-pair_style gran model hertz tangential history
+fix m5 all property/global coefficientRollingFriction peratomtypepair 2 {mur!r} {mur!r} {mur!r} {mur!r}
+pair_style gran model hertz tangential history rolling_friction cdt
 pair_coeff * *
 timestep {dt!r}
 fix gravi all gravity 9.81 vector 0.0 0.0 -1.0
-fix floor all wall/gran model hertz tangential history primitive type 2 zplane 0.0
-fix wxlo all wall/gran model hertz tangential history primitive type 2 xplane 0.0
-fix wxhi all wall/gran model hertz tangential history primitive type 2 xplane {w!r}
-fix wylo all wall/gran model hertz tangential history primitive type 2 yplane 0.0
-fix wyhi all wall/gran model hertz tangential history primitive type 2 yplane {w!r}
+fix floor all wall/gran model hertz tangential history rolling_friction cdt primitive type 2 zplane 0.0
+fix wxlo all wall/gran model hertz tangential history rolling_friction cdt primitive type 2 xplane 0.0
+fix wxhi all wall/gran model hertz tangential history rolling_friction cdt primitive type 2 xplane {w!r}
+fix wylo all wall/gran model hertz tangential history rolling_friction cdt primitive type 2 yplane 0.0
+fix wyhi all wall/gran model hertz tangential history rolling_friction cdt primitive type 2 yplane {w!r}
 include templates.in
 fix pdd all particledistribution/discrete/numberbased {seed_pdd} {n} {weights}
 region ins block {eps!r} {wi!r} {eps!r} {wi!r} {eps!r} {hins!r} units box
@@ -100,10 +101,10 @@ unfix wxlo
 unfix wxhi
 unfix wylo
 unfix wyhi
-fix exlo all wall/gran model hertz tangential history primitive type 2 xplane {dlo!r}
-fix exhi all wall/gran model hertz tangential history primitive type 2 xplane {dhi!r}
-fix eylo all wall/gran model hertz tangential history primitive type 2 yplane {dlo!r}
-fix eyhi all wall/gran model hertz tangential history primitive type 2 yplane {dhi!r}
+fix exlo all wall/gran model hertz tangential history rolling_friction cdt primitive type 2 xplane {dlo!r}
+fix exhi all wall/gran model hertz tangential history rolling_friction cdt primitive type 2 xplane {dhi!r}
+fix eylo all wall/gran model hertz tangential history rolling_friction cdt primitive type 2 yplane {dlo!r}
+fix eyhi all wall/gran model hertz tangential history rolling_friction cdt primitive type 2 yplane {dhi!r}
 run {fall}
 variable b loop {chunks}
 label runout
@@ -134,10 +135,14 @@ def _write_templates(cs, folder: Path) -> tuple[list, float, float]:
     local = []
     for i, c in enumerate(cs.clumps):
         s = np.column_stack([c.centres - cs.centroids[i], c.radii])
+        if len(s) == 1:
+            # LIGGGHTS' multisphere templates need two spheres: a second one of half the
+            # radius at the same centre, inside the first, never touches anything
+            s = np.vstack([s, [*s[0, :3], 0.5 * s[0, 3]]])
         local.append(s)
         with atomic_write(folder / f"g{i:05d}.txt") as handle:
             handle.writelines(f"{x!r} {y!r} {z!r} {r!r}\n" for x, y, z, r in s.tolist())
-        lines.append(template_line(i, seeds[i], f"g{i:05d}", len(c.radii), cs.density,
+        lines.append(template_line(i, seeds[i], f"g{i:05d}", len(s), cs.density,
                                    float(cs.masses[i]), cs.inertia[i]))
     with atomic_write(folder / "templates.in") as handle:
         handle.write("\n".join(lines) + "\n")
@@ -150,8 +155,8 @@ def _script(test, grains, params, n, reach, r_min, seeds) -> tuple[str, dict]:
     p = {k: v.value for k, v in params.items()}
     w = float(p["box_width"])
     vol = float(np.sum(grains.mass_kg)) / grains.density
-    # the insertion region: bounding spheres at a volume fraction of 0.2, above the floor
-    h_ins = max(2.5 * reach, n * (4.0 / 3.0) * math.pi * reach ** 3 / (0.2 * w * w)) + reach
+    # the insertion region: bounding spheres at a volume fraction of 0.3, above the floor
+    h_ins = max(2.5 * reach, n * (4.0 / 3.0) * math.pi * reach ** 3 / (0.3 * w * w)) + reach
     bed = vol / (0.55 * w * w)                       # the settled bed, about
     half = 0.5 * w + (2.75 * bed + 2 * reach if test == "repose" else 0.0)
     shear_mod = p["young"] / (2 * (1 + p["poisson"]))
@@ -165,7 +170,7 @@ def _script(test, grains, params, n, reach, r_min, seeds) -> tuple[str, dict]:
     values = dict(
         test=test, dlo=0.5 * w - half, dhi=0.5 * w + half, zlo=-eps, ztop=h_ins + 2 * reach,
         skin=0.5 * r_min, young=float(p["young"]), poisson=float(p["poisson"]),
-        e=float(p["restitution"]), mu=float(p["friction"]), muw=float(p["wall_friction"]),
+        e=float(p["restitution"]), mur=float(p["rolling_friction"]), mu=float(p["friction"]), muw=float(p["wall_friction"]),
         mup=float(p["plate_friction"] if test == "repose" else p["wall_friction"]), dt=dt, w=w,
         seed_pdd=seeds[0], seed_ins=seeds[1], n=n,
         weights=" ".join(f"pts{i} {1.0 / n!r}" for i in range(n)), eps=eps, wi=w - eps,

@@ -11,9 +11,12 @@
   (walls not counted).
 * **Angle of repose** (repose): the free surface is the highest grain point in each cell of a
   polar grid about the heap's axis (the grains' mass centre; rings of ``d50 / 2``, 16 sectors);
-  a ring's height is the median over its sectors. The angle is ``atan(-slope)`` of the
-  least-squares line of ring height against radius over the rings whose height lies between
-  0.15 and 0.85 of the heap's height (the rounded top and the toe left out).
+  a ring's height is the median over its sectors (rings with grains in a quarter of the
+  sectors at least). The angle is ``atan(-slope)`` of the least-squares line of ring height
+  against radius over the rings from the highest one outwards whose height lies between 0.15
+  and 0.85 of the heap's height (the rounded top and the toe left out); when fewer than three
+  rings are in that band (a heap spread into a layer or two), over every ring from the highest
+  outwards.
 * **Shear** (direct shear at normal stress ``sigma``): ``tau = F_x / A`` on the upper half box
   against the shear displacement ``u``; peak friction angle ``atan(max tau / sigma)``;
   residual ``atan(mean tau / sigma)`` over the last quarter of ``u``; dilatancy angle
@@ -67,7 +70,7 @@ def central_coordination(contacts, lo, hi, positions, inset):
 def repose_angle(points, centre, d50, *, sectors=16, low=0.15, high=0.85):
     """Angle of repose (degrees) of a heap whose surface points (x, y, z; the floor at z = 0)
     are ``points``: see the module documentation. Returns ``(angle, rings)`` with ``rings`` the
-    (radius, height, used) rows of the fit; the angle is NaN with fewer than 3 rings used."""
+    (radius, height, used) rows of the fit; the angle is NaN with fewer than 2 rings used."""
     p = np.asarray(points, dtype=np.float64)
     dx, dy = p[:, 0] - centre[0], p[:, 1] - centre[1]
     r = np.hypot(dx, dy)
@@ -82,15 +85,18 @@ def repose_angle(points, centre, d50, *, sectors=16, low=0.15, high=0.85):
     rows = []
     for k in range(int(ring.max()) + 1):
         zs = [top[k, s] for s in range(sectors) if (k, s) in top]
-        if len(zs) >= sectors // 2:           # a ring the heap covers (most sectors hold grains)
+        if len(zs) >= sectors // 4:           # a ring the heap covers (a quarter of its sectors)
             rows.append([(k + 0.5) * width, float(np.median(zs))])
     rows = np.array(rows).reshape(-1, 2)
     if len(rows) < 3:
         return float("nan"), rows
     h = rows[:, 1].max()
-    used = (rows[:, 1] >= low * h) & (rows[:, 1] <= high * h)
+    outward = np.arange(len(rows)) >= int(np.argmax(rows[:, 1]))     # from the summit out
+    used = outward & (rows[:, 1] >= low * h) & (rows[:, 1] <= high * h)
+    if used.sum() < 3:            # a heap spread into a layer or two: every ring outwards
+        used = outward
     out = np.column_stack([rows, used])
-    if used.sum() < 3:
+    if used.sum() < 2:
         return float("nan"), out
     slope = np.polyfit(rows[used, 0], rows[used, 1], 1)[0]
     return float(math.degrees(math.atan(max(-slope, 0.0)))), out

@@ -86,8 +86,8 @@ def _measure(test, engine, grains, params, state, seed) -> list:
         angle, rings = repose_angle(pts, centre, grains.d50)
         if not math.isfinite(angle):
             raise MechanicsError(engine, test, grains.folder,
-                                 "the heap has fewer than three rings between 0.15 and 0.85 of "
-                                 "its height: too few grains for a fit of its surface")
+                                 "the heap covers fewer than two rings of the polar grid: too "
+                                 "few grains for a fit of its surface")
         state["rings"] = rings.tolist()
         add("angle_of_repose", angle, "deg")
         add("heap_height", float(np.max(rings[:, 1])), "m")

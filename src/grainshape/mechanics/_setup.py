@@ -169,8 +169,10 @@ def default_parameters(test: str, engine: str, grains: SpecimenGrains) -> dict:
             Parameter("clump_error", 0.15, "-", "each clump's volume and principal moments "
                       "within 15 % of its grain's (export.clump_spheres, at most 12 spheres on a "
                       "20-cell grid: volume within 0.3 %, measured; 0.25 s per grain)"),
-            Parameter("rolling_friction", 0.0, "-", "none: shape alone resists rolling (a "
-                      "sphere rolls freely), which is what the tests compare"),
+            Parameter("rolling_friction", 0.05, "-", "LIGGGHTS' cdt rolling resistance, the "
+                      "same small value for every shape: without it a sphere rolls on the plate "
+                      "for ever (the sphere control was not at rest after 8 s); 0.05 is far "
+                      "under the resistance of angular grains' shape"),
         ]
     else:
         p += [

@@ -1,0 +1,159 @@
+"""The mechanical tests in the real engines, reduced (small specimens, one seed): the plumbing,
+that real stones pile steeper than spheres, and the refusals."""
+
+import csv
+import shutil
+
+import numpy as np
+import pytest
+import trimesh
+
+from grainshape.datasets import stones
+from grainshape.errors import GrainshapeError
+from grainshape.mechanics import MechanicsError, run_test
+from grainshape.mesh import TriangleMesh
+from grainshape.specimen import specimen
+
+GRADING = "sieve_mm,passing_percent\n31.5,0\n40,30\n50,70\n63,100\n"
+#: Reduced runs: fewer spheres per clump, a looser stopping rule (the defaults are the study's).
+QUICK = {"clump_error": 0.3, "ke_stop": 1e-4}
+
+needs_liggghts = pytest.mark.skipif(shutil.which("liggghts") is None,
+                                    reason="the `liggghts` program is not on PATH (Debian "
+                                           "package liggghts; .ci/run installs it)")
+
+
+def _spheres(n):
+    ico = trimesh.creation.icosphere(subdivisions=2, radius=2.0)
+    return [TriangleMesh(ico.vertices, ico.faces, name=f"sphere_{i}", unit="cm")
+            for i in range(n)]
+
+
+@pytest.fixture(scope="module")
+def specimens(tmp_path_factory):
+    root = tmp_path_factory.mktemp("mech")
+    grading = root / "grading.csv"
+    grading.write_text(GRADING)
+    out = {}
+    for name, grains in (("real", stones()[:20]), ("spheres", _spheres(4))):
+        out[name] = root / name
+        specimen(grains, grading, output=out[name], density=2700, count=50, seed=1, fmt="stl",
+                 source="originals")
+    return out
+
+
+def _rows(path):
+    with open(path, newline="", encoding="utf-8") as handle:
+        return list(csv.DictReader(handle))
+
+
+@pytest.mark.liggghts
+@needs_liggghts
+def test_real_stones_pile_steeper_than_spheres(specimens, tmp_path):
+    angles = {}
+    for name, folder in specimens.items():
+        out = tmp_path / name
+        r = run_test(folder, test="repose", engine="liggghts", seed=0, output=out,
+                     parameters=QUICK)
+        rows = _rows(out / "mechanics.csv")
+        assert list(rows[0]) == ["test", "engine", "measure", "value", "unit", "seed"]
+        assert all(x["unit"] and x["test"] == "repose" and x["engine"] == "liggghts"
+                   for x in rows)
+        params = {p["name"]: p for p in _rows(out / "parameters.csv")}
+        for key in ("friction", "restitution", "young", "dt_fraction", "box_width", "d_max",
+                    "n_grains", "ke_stop", "plate_friction"):
+            assert params[key]["reason"] and params[key]["unit"]
+        assert params["clump_error"]["reason"].startswith("given")
+        for f in ("liggghts/in.mechanics", "liggghts/log.liggghts", "liggghts/templates.in",
+                  "mechanics.png", "state.json"):
+            assert (out / f).is_file()
+        # every grain is on the heap or the plate, above the floor, and it fell
+        s = np.array(r.state["final_spheres"])
+        assert np.all(s[:, 2] - s[:, 3] > -0.05 * s[:, 3])
+        assert len(r.state["final_positions"]) == 50
+        angles[name] = r.value("angle_of_repose")
+    assert angles["real"] > angles["spheres"] + 5.0, angles
+
+
+@pytest.mark.liggghts
+@needs_liggghts
+def test_settle_in_liggghts_gives_a_porosity_and_coordination(specimens, tmp_path):
+    r = run_test(specimens["real"], test="settle", engine="liggghts", seed=0,
+                 output=tmp_path / "s", parameters={**QUICK, "box_width": 0.2, "inset": 0.03})
+    assert 0.25 < r.value("porosity") < 0.75
+    assert 2.0 < r.value("coordination") < 10.0
+    assert r.value("n_grains") == 50
+
+
+def test_settle_in_lmgc90(specimens, tmp_path):
+    from grainshape.export import compas_lmgc90_version
+
+    if compas_lmgc90_version() is None:
+        pytest.skip("compas-lmgc90 is not installed (make lmgc90)")
+    r = run_test(specimens["spheres"], test="settle", engine="lmgc90", seed=0,
+                 output=tmp_path / "l", parameters={"box_width": 0.15, "inset": 0.02,
+                                                    "max_vertices": 12})
+    assert 0.2 < r.value("porosity") < 0.9
+    assert r.value("coordination") > 0
+    assert (tmp_path / "l" / "lmgc90" / "lmgc90_result.json").is_file()
+    assert (tmp_path / "l" / "lmgc90" / "index.json").is_file()
+
+
+def _kept(folder):
+    folder.mkdir()
+    (folder / "old.txt").write_text("before")
+    return folder
+
+
+def _unchanged(folder):
+    return sorted(p.name for p in folder.iterdir()) == ["old.txt"]
+
+
+def test_missing_engine_names_engine_test_and_specimen(specimens, tmp_path, monkeypatch):
+    monkeypatch.setenv("PATH", str(tmp_path / "nothing"))
+    out = _kept(tmp_path / "out")
+    with pytest.raises(MechanicsError) as err:
+        run_test(specimens["real"], test="repose", engine="liggghts", output=out)
+    text = str(err.value)
+    assert "liggghts" in text and "repose" in text and str(specimens["real"]) in text
+    assert "not on PATH" in text
+    assert _unchanged(out)
+
+
+def test_impossible_parameters_are_refused_before_the_engine(specimens, tmp_path):
+    out = _kept(tmp_path / "out")
+    with pytest.raises(MechanicsError, match="not larger than the largest grain"):
+        run_test(specimens["real"], test="settle", engine="liggghts", output=out,
+                 parameters={"box_width": 0.01})
+    with pytest.raises(MechanicsError, match="unknown parameter"):
+        run_test(specimens["real"], test="settle", engine="liggghts", output=out,
+                 parameters={"stiffness": 1.0})
+    with pytest.raises(MechanicsError, match="friction must be >= 0"):
+        run_test(specimens["real"], test="settle", engine="liggghts", output=out,
+                 parameters={"friction": -0.1})
+    with pytest.raises(MechanicsError, match="shear"):
+        run_test(specimens["real"], test="shear", engine="lmgc90", output=out)
+    with pytest.raises(GrainshapeError, match="`test` must be one of"):
+        run_test(specimens["real"], test="crush", engine="lmgc90", output=out)
+    with pytest.raises(MechanicsError, match="not a specimen folder"):
+        run_test(tmp_path, test="settle", engine="liggghts", output=out)
+    assert _unchanged(out)
+
+
+@pytest.mark.liggghts
+@needs_liggghts
+def test_engine_crash_and_no_rest_are_errors(specimens, tmp_path, monkeypatch):
+    out = _kept(tmp_path / "out")
+    # a negative Young's modulus: LIGGGHTS stops with an ERROR
+    with pytest.raises(MechanicsError, match="LIGGGHTS stopped"):
+        run_test(specimens["spheres"], test="settle", engine="liggghts", output=out,
+                 parameters={"young": -5e7})
+    assert _unchanged(out)
+    # no rest within the limit: a limit of 0.1 s and a rule no run meets
+    from grainshape.mechanics import _liggghts
+
+    monkeypatch.setattr(_liggghts, "_MAX_TIME", 0.1)
+    with pytest.raises(MechanicsError, match="not at rest"):
+        run_test(specimens["spheres"], test="settle", engine="liggghts", output=out,
+                 parameters={"ke_stop": 1e-30})
+    assert _unchanged(out)
