@@ -92,9 +92,16 @@ def make_specimen(cache: Path, name: str, seed: int, mass: float, analysis: Path
         specimen(ellipsoids(stones), grading, source="originals", **common)
     elif name == "spheres":
         specimen(spheres(stones[0].unit), grading, source="originals", **common)
+    elif name == "default":
+        # the calibrated generator, fitted once and kept in the cache (the fit takes minutes)
+        saved = cache / "default_generator.npz"
+        if not saved.is_file():
+            from grainshape.workflow import open_model_generator
+
+            open_model_generator(analysis, dict(CALIBRATED_OPTIONS)).save(saved)
+        specimen(saved, grading, **common)
     else:
-        options = dict(CALIBRATED_OPTIONS) if name == "default" else {}
-        specimen(analysis, grading, options=options, **common)
+        specimen(analysis, grading, options={}, **common)
     return folder
 
 

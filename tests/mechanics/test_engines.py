@@ -10,7 +10,7 @@ import trimesh
 
 from grainshape.datasets import stones
 from grainshape.errors import GrainshapeError
-from grainshape.mechanics import MechanicsError, run_test
+from grainshape.mechanics import MechanicsError, read_specimen, run_test
 from grainshape.mesh import TriangleMesh
 from grainshape.specimen import specimen
 
@@ -35,9 +35,10 @@ def specimens(tmp_path_factory):
     grading = root / "grading.csv"
     grading.write_text(GRADING)
     out = {}
-    for name, grains in (("real", stones()[:20]), ("spheres", _spheres(4))):
+    for name, grains, n in (("real", stones()[:20], 50), ("spheres", _spheres(4), 50),
+                            ("few", stones()[:8], 10)):
         out[name] = root / name
-        specimen(grains, grading, output=out[name], density=2700, count=50, seed=1, fmt="stl",
+        specimen(grains, grading, output=out[name], density=2700, count=n, seed=1, fmt="stl",
                  source="originals")
     return out
 
@@ -90,8 +91,10 @@ def test_settle_in_lmgc90(specimens, tmp_path):
 
     if compas_lmgc90_version() is None:
         pytest.skip("compas-lmgc90 is not installed (make lmgc90)")
-    r = run_test(specimens["spheres"], test="settle", engine="lmgc90", seed=0,
-                 output=tmp_path / "l", parameters={"box_width": 0.15, "inset": 0.02,
+    # ten stones in a column 1.2 d_max wide: a check of the plumbing, not a porosity
+    d_max = read_specimen(specimens["few"]).d_max
+    r = run_test(specimens["few"], test="settle", engine="lmgc90", seed=0,
+                 output=tmp_path / "l", parameters={"box_width": 1.2 * d_max, "inset": 0.005,
                                                     "max_vertices": 12})
     assert 0.2 < r.value("porosity") < 0.9
     assert r.value("coordination") > 0
