@@ -216,8 +216,8 @@ def figures(data: dict, cache: Path) -> list:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cache", type=Path, required=True, help="folder of the cached runs")
-    ap.add_argument("--mass", type=float, default=20.0,
-                    help="specimen mass, kg (20 kg of the 31.5/63 curve: ~300 grains)")
+    ap.add_argument("--mass", type=float, default=40.0,
+                    help="specimen mass, kg (40 kg of the 31.5/63 curve: ~300 grains)")
     ap.add_argument("--seeds-main", type=int, default=5, help="seeds of real and default")
     ap.add_argument("--seeds-other", type=int, default=3, help="seeds of paper and controls")
     ap.add_argument("--runs", default=",".join(f"{t}:{e}" for t, e in RUNS),

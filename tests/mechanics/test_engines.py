@@ -103,13 +103,17 @@ def test_settle_in_lmgc90(specimens, tmp_path):
 
 
 def _kept(folder):
-    folder.mkdir()
-    (folder / "old.txt").write_text("before")
+    """A previous result folder of the same kind (which a run may replace whole)."""
+    from grainshape._files import output_folder
+
+    with output_folder(folder, "mechanics") as out:
+        (out.path / "old.txt").write_text("before")
     return folder
 
 
 def _unchanged(folder):
-    return sorted(p.name for p in folder.iterdir()) == ["old.txt"]
+    return (sorted(p.name for p in folder.iterdir()) == ["manifest.json", "old.txt"]
+            and (folder / "old.txt").read_text() == "before")
 
 
 def test_missing_engine_names_engine_test_and_specimen(specimens, tmp_path, monkeypatch):
@@ -134,6 +138,9 @@ def test_impossible_parameters_are_refused_before_the_engine(specimens, tmp_path
     with pytest.raises(MechanicsError, match="friction must be >= 0"):
         run_test(specimens["real"], test="settle", engine="liggghts", output=out,
                  parameters={"friction": -0.1})
+    with pytest.raises(MechanicsError, match="young must be > 0"):
+        run_test(specimens["real"], test="settle", engine="liggghts", output=out,
+                 parameters={"young": -5e7})
     with pytest.raises(MechanicsError, match="shear"):
         run_test(specimens["real"], test="shear", engine="lmgc90", output=out)
     with pytest.raises(GrainshapeError, match="`test` must be one of"):
@@ -146,14 +153,16 @@ def test_impossible_parameters_are_refused_before_the_engine(specimens, tmp_path
 @pytest.mark.liggghts
 @needs_liggghts
 def test_engine_crash_and_no_rest_are_errors(specimens, tmp_path, monkeypatch):
-    out = _kept(tmp_path / "out")
-    # a negative Young's modulus: LIGGGHTS stops with an ERROR
-    with pytest.raises(MechanicsError, match="LIGGGHTS stopped"):
-        run_test(specimens["spheres"], test="settle", engine="liggghts", output=out,
-                 parameters={"young": -5e7})
-    assert _unchanged(out)
-    # no rest within the limit: a limit of 0.1 s and a rule no run meets
     from grainshape.mechanics import _liggghts
+
+    out = _kept(tmp_path / "out")
+    # LIGGGHTS stops with an ERROR at a command it does not know
+    monkeypatch.setattr(_liggghts, "_TAIL", "no_such_command 1\n" + _liggghts._TAIL)
+    with pytest.raises(MechanicsError, match="LIGGGHTS stopped .*no_such_command"):
+        run_test(specimens["spheres"], test="settle", engine="liggghts", output=out)
+    assert _unchanged(out)
+    monkeypatch.undo()
+    # no rest within the limit: a limit of 0.1 s and a rule no run meets
 
     monkeypatch.setattr(_liggghts, "_MAX_TIME", 0.1)
     with pytest.raises(MechanicsError, match="not at rest"):

@@ -209,10 +209,27 @@ def check_parameters(test: str, engine: str, grains: SpecimenGrains, params: dic
             raise MechanicsError(engine, test, grains.folder,
                                  f"the normal stresses must be two or more positive values in "
                                  f"Pa, got {s}")
-    for name in ("friction", "wall_friction", "plate_friction"):
+    for name, low, high, closed in _RANGES:
+        if name not in params:
+            continue
         v = params[name].value
-        if not (np.isfinite(v) and v >= 0):
-            raise MechanicsError(engine, test, grains.folder, f"{name} must be >= 0, got {v}")
+        ok = isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v)
+        ok = ok and (v >= low if closed else v > low) and v <= high
+        if not ok:
+            bound = f"{'>=' if closed else '>'} {low:g}" + (f" and <= {high:g}"
+                                                             if high < np.inf else "")
+            raise MechanicsError(engine, test, grains.folder, f"{name} must be {bound}, "
+                                                              f"got {v!r}")
+
+
+#: (name, low, high, low included) of the numerical parameters.
+_RANGES = (("friction", 0.0, np.inf, True), ("wall_friction", 0.0, np.inf, True),
+           ("plate_friction", 0.0, np.inf, True), ("rolling_friction", 0.0, np.inf, True),
+           ("young", 0.0, np.inf, False), ("poisson", 0.0, 0.5, True),
+           ("restitution", 0.0, 1.0, True), ("dt_fraction", 0.0, 1.0, False),
+           ("clump_error", 0.0, 0.99, False), ("ke_stop", 0.0, np.inf, False),
+           ("inset", 0.0, np.inf, True), ("max_vertices", 4, 10_000, True),
+           ("theta", 0.5, 1.0, True))
 
 
 #: Why an engine does not run a test.
