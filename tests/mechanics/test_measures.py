@@ -58,3 +58,16 @@ def test_shear_measures_of_a_known_curve():
     assert m["peak_friction_angle"] == pytest.approx(math.degrees(math.atan(0.9)), abs=0.05)
     assert m["residual_friction_angle"] == pytest.approx(math.degrees(math.atan(0.6)), abs=0.05)
     assert m["dilatancy_angle"] == pytest.approx(math.degrees(math.atan(0.2)), abs=0.2)
+
+
+def test_mechanics_error_names_everything_and_pickles():
+    import pickle
+
+    from grainshape.errors import GrainshapeError
+    from grainshape.mechanics import MechanicsError
+
+    e = MechanicsError("lmgc90", "settle", "/data/spec", "the grains were not at rest")
+    assert isinstance(e, GrainshapeError)
+    assert str(e) == "lmgc90 settle test of /data/spec: the grains were not at rest"
+    back = pickle.loads(pickle.dumps(e))
+    assert str(back) == str(e) and back.engine == "lmgc90" and back.test == "settle"

@@ -38,6 +38,9 @@ class MechanicsError(GrainshapeError):
         self.specimen = None if specimen is None else str(specimen)
         super().__init__(f"{engine} {test} test of {self.specimen}: {problem}")
 
+    def __reduce__(self):        # picklable (worker processes), with its fields
+        return type(self), (self.engine, self.test, self.specimen, self.problem)
+
 
 @dataclass(frozen=True)
 class Parameter:
