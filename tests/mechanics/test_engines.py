@@ -52,7 +52,8 @@ def _rows(path):
 @needs_liggghts
 def test_real_stones_pile_steeper_than_spheres(specimens, tmp_path):
     angles = {}
-    for name, folder in specimens.items():
+    for name in ("real", "spheres"):
+        folder = specimens[name]
         out = tmp_path / name
         r = run_test(folder, test="repose", engine="liggghts", seed=0, output=out,
                      parameters=QUICK)
@@ -141,8 +142,16 @@ def test_impossible_parameters_are_refused_before_the_engine(specimens, tmp_path
     with pytest.raises(MechanicsError, match="young must be > 0"):
         run_test(specimens["real"], test="settle", engine="liggghts", output=out,
                  parameters={"young": -5e7})
-    with pytest.raises(MechanicsError, match="shear"):
-        run_test(specimens["real"], test="shear", engine="lmgc90", output=out)
+    with pytest.raises(MechanicsError, match="stress-controlled wall"):
+        run_test(specimens["real"], test="shear", engine="liggghts", output=out)
+    with pytest.raises(MechanicsError, match="two or more positive values"):
+        run_test(specimens["real"], test="shear", engine="lmgc90", output=out,
+                 parameters={"normal_stress": (-1e3, 2e4)})
+    with pytest.raises(MechanicsError, match="two or more positive values"):
+        run_test(specimens["real"], test="shear", engine="lmgc90", output=out,
+                 parameters={"normal_stress": (2e4,)})
+    with pytest.raises(MechanicsError, match="repose"):
+        run_test(specimens["real"], test="repose", engine="lmgc90", output=out)
     with pytest.raises(GrainshapeError, match="`test` must be one of"):
         run_test(specimens["real"], test="crush", engine="lmgc90", output=out)
     with pytest.raises(MechanicsError, match="not a specimen folder"):

@@ -33,6 +33,10 @@ def run_lmgc90(test: str, grains, params: dict, folder: Path, *, seed: int,
     polys, _ = export.prepare_polyhedra(grains.meshes, convex=True,
                                         max_vertices=int(params["max_vertices"].value))
     folder.mkdir(parents=True, exist_ok=True)
+    if test == "shear":
+        from ._lmgc90_shear import run_shear
+
+        return run_shear(grains, polys, params, folder, seed=seed, timeout=timeout)
     friction = float(params["friction"].value)
     export.write_lmgc90(polys, folder, convex=True, scale=1.0, density=grains.density,
                         friction=friction)

@@ -25,7 +25,8 @@ __all__ = ["MechanicsError", "Parameter", "SpecimenGrains", "read_specimen", "TE
 #: The tests, and the engines that run each (docs/dem.md, section 11).
 TESTS = ("settle", "repose", "shear")
 ENGINES = ("lmgc90", "liggghts")
-ENGINES_OF = {"settle": ("lmgc90", "liggghts"), "repose": ("liggghts",), "shear": ()}
+ENGINES_OF = {"settle": ("lmgc90", "liggghts"), "repose": ("liggghts",),
+              "shear": ("lmgc90",)}
 
 
 class MechanicsError(GrainshapeError):
@@ -241,10 +242,6 @@ _NOT_IN = {
         "not built yet in LMGC90: the binding can drive walls (Solver.apply_velocity takes a "
         "velocity or a time function per body, so a box can be lifted), but the lifted-box "
         "run is not written; the repose test runs in LIGGGHTS"),
-    ("lmgc90", "shear"): (
-        "not built yet: the binding can impose a force on a lid (Solver.apply_force) and a "
-        "velocity on the upper half box (Solver.apply_velocity), which a direct shear test "
-        "needs, but the shear run is not written"),
     ("liggghts", "shear"): (
         "not run in LIGGGHTS: a direct shear test needs a lid held at a constant normal "
         "stress, and this LIGGGHTS 3.8.0 build has no stress-controlled wall "
