@@ -39,7 +39,7 @@ import numpy as np
 SETS = ("real", "default", "paper", "spheres", "ellipsoids")
 GRADING = "sieve_mm,passing_percent\n31.5,0\n40,30\n50,70\n63,100\n"
 #: (test, engine) pairs of the study, in the order they run.
-RUNS = (("repose", "liggghts"), ("settle", "liggghts"), ("settle", "lmgc90"))
+RUNS = (("repose", "liggghts"), ("settle", "liggghts"), ("settle", "lmgc90"), ("shear", "lmgc90"))
 #: The measures of the table per test.
 MEASURES = {"settle": ("porosity", "coordination"), "repose": ("angle_of_repose",),
             "shear": ("peak_friction_angle", "residual_friction_angle")}
