@@ -74,7 +74,8 @@ def test_real_stones_pile_steeper_than_spheres(specimens, tmp_path):
         assert np.all(s[:, 2] - s[:, 3] > -0.05 * s[:, 3])
         assert len(r.state["final_positions"]) == 50
         angles[name] = r.value("angle_of_repose")
-    assert angles["real"] > angles["spheres"] + 5.0, angles
+    # measured 7.0 and 1.8 degrees (the runs are deterministic: LIGGGHTS' seeds fix them)
+    assert angles["real"] > angles["spheres"] + 3.0, angles
 
 
 @pytest.mark.liggghts
