@@ -271,7 +271,8 @@ def _cmd_specimen(args, console: Console, out) -> int:
                    preset=args.preset, options=explicit_generator_options(args),
                    max_vertices=args.max_vertices,
                    clump_options=clump, figure_format=args.figure_format,
-                   shapes=args.shapes, progress=console.progress, transactional=False)
+                   shapes=args.shapes, progress=console.progress, transactional=False,
+                   source=args.source)
     print_preset(console, run.preset)
     write_run_config(args.output, "specimen", args)
     sp = run.specimen
@@ -330,6 +331,32 @@ def _cmd_demo(args, console: Console, out) -> int:
     return 0
 
 
+@writes("mechanics")
+def _cmd_mechanics(args, console: Console, out) -> int:
+    import json
+
+    from ..mechanics import run_test
+
+    parameters = {}
+    for item in args.param:
+        name, sep, text = item.partition("=")
+        if not sep or not name.strip():
+            raise UsageError(f"grainshape mechanics: --param takes NAME=VALUE, got {item!r}")
+        try:
+            parameters[name.strip()] = json.loads(text)
+        except ValueError:
+            parameters[name.strip()] = text
+    result = run_test(args.specimen, test=args.test, engine=args.engine, seed=args.seed,
+                      output=args.output, parameters=parameters, transactional=False)
+    write_run_config(args.output, "mechanics", args)
+    console.table(("measure", "value", "unit"),
+                  [(r["measure"], float(r["value"]), r["unit"]) for r in result.rows],
+                  title=f"\n{args.test} in {args.engine}, seed {args.seed}")
+    files = sorted(p.relative_to(args.output).as_posix()
+                   for p in Path(args.output).rglob("*") if p.is_file())
+    print_files(console, dict.fromkeys(files), args.output)
+    return 0
+
 COMMANDS = {
     "analyze": _cmd_analyze,
     "generate": _cmd_generate,
@@ -338,5 +365,6 @@ COMMANDS = {
     "report": _cmd_report,
     "sieve": _cmd_sieve,
     "specimen": _cmd_specimen,
+    "mechanics": _cmd_mechanics,
     "demo": _cmd_demo,
 }

@@ -12,6 +12,7 @@
   independently. The ``grainshape sieve`` and ``grainshape specimen`` runs (files, DEM exports,
   rigid-body data) are :func:`grainshape.commands.sieve_analysis` and
   :func:`grainshape.commands.specimen`.
+* :func:`draw_originals`, :func:`original_grains` - a specimen of the real grains themselves.
 
 User documentation: docs/dem.md.
 """
@@ -27,7 +28,15 @@ from ._grading import (
     unit_to_mm,
 )
 from ._indices import FLAKINESS_SIEVES_MM, ZINGG_CLASSES, shape_indices
-from ._specimen import SHAPE_MODES, Specimen, draw_specimen, relative_classes, relative_size
+from ._specimen import (
+    SHAPE_MODES,
+    Specimen,
+    draw_originals,
+    draw_specimen,
+    original_grains,
+    relative_classes,
+    relative_size,
+)
 
 __all__ = [
     "sieve_size",
@@ -42,6 +51,8 @@ __all__ = [
     "PRESETS",
     "Specimen",
     "draw_specimen",
+    "draw_originals",
+    "original_grains",
     "SHAPE_MODES",
     "relative_size",
     "relative_classes",
