@@ -11,6 +11,7 @@ import pytest
 from grainshape.cli import build_parser, format_table, main
 from grainshape.datasets import write_stones
 from grainshape.errors import ParameterError
+from grainshape.generate import CALIBRATED_OPTIONS
 
 COMMANDS = ("analyze", "generate", "validate", "export", "report", "demo")
 PROPERTY_HEADER = ["name", "volume", "area", "mean_radius", "equivalent_diameter", "elongation",
@@ -162,7 +163,7 @@ def test_config_records_every_effective_option(study, tmp_path, monkeypatch):
     used = tomllib.loads(text)["generate"]
     assert used == {"model": str(study), "count": 5, "seed": 0, "copula": "gaussian",
                     "marginal": "exact", "normalize": "mean_radius", "transform": "log",
-                    "calibrate": ["convexity", "sphericity"], "preset": "calibrated",
+                    "calibrate": list(CALIBRATED_OPTIONS["calibrate"]), "preset": "calibrated",
                     "format": "none", "convex": False, "properties": "all", "jobs": 1}
     assert "not set (their defaults): energy, max-vertices, modes, scheduler" in text
     # the defaults change: the recorded file still gives the same grains, the bare command not

@@ -8,6 +8,7 @@ import json
 import pytest
 
 from grainshape.cli import main
+from grainshape.generate import CALIBRATED_OPTIONS
 
 FIGURES = ("directions", "radial_sampling", "energy", "reconstruction_distributions",
            "coefficients", "coefficient_cdf", "progressive_reconstruction", "modes",
@@ -35,7 +36,7 @@ def test_demo_writes_every_table_figure_and_the_report(tmp_path, capsys):
     # preset, calibrated), the oracle beside the held-out tests, the default among the variants
     assert ("Generator of the sets: copula=gaussian, marginal=exact, modes=" in printed
             and "normalize=mean_radius, transform=log" in printed
-            and "calibrate=convexity,sphericity" in printed)
+            and "calibrate=" + ",".join(CALIBRATED_OPTIONS["calibrate"]) in printed)
     assert "oracle pvalue" in printed and "perfect copy of the" in printed
     variants = printed.split("Generator variants")[1]
     assert "gaussian/exact [mean_radius, log, calibrate=convexity+sphericity] (default)" in variants

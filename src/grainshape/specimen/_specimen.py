@@ -495,9 +495,8 @@ def draw_originals(grains, grading: Grading, *, density: float, mass: float | No
     """
     from scipy.spatial.transform import Rotation
 
-    from ..geometry import mass_properties
+    from ..geometry import mass_properties, sieve_sizes
     from ..mesh import TriangleMesh
-    from ._sieve import sieve_sizes
 
     grains = list(grains)
     if len(grains) < 2 or not all(isinstance(g, TriangleMesh) for g in grains):
