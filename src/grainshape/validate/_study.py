@@ -25,37 +25,30 @@ variants are asked for.
 
 from __future__ import annotations
 
-import math
-import os
+import warnings
 import zlib
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass, field, replace
-from pathlib import Path
+from dataclasses import replace
 from types import SimpleNamespace
 
 import numpy as np
 
 from .._defaults import RECOMMENDED_OPTIONS  # the generator preset (grainshape.generate)
 from .._defaults import VALIDATE as _VALIDATE_DEFAULTS
-from .._files import atomic_write, write_json
 from .._params import check_int
 from ..errors import ParameterError
-from ._ks import (
-    DependenceComparison,
-    KSTable,
-    default_descriptors,
-    descriptor_dependence,
-    kendall_comparison,
-    ks_table,
-)
+from ._ks import default_descriptors, descriptor_dependence, kendall_comparison, ks_table
+from ._results import HeldoutCheck, ValidationReport, VariantScore, variant_name
 
-__all__ = ["ValidationReport", "VariantScore", "HeldoutCheck", "validation_study",
-           "DEFAULT_SIZES", "DEFAULT_VARIANTS", "VARIANT_OPTIONS",
-           "variant_name"]
+__all__ = ["validation_study", "DEFAULT_SIZES", "DEFAULT_VARIANTS", "VARIANT_OPTIONS"]
 
 DEFAULT_SIZES = tuple(_VALIDATE_DEFAULTS["sizes"])
+
+
 #: Options of the generators of the size/shape and truncation variants (see docs/generator.md).
 SIZE_SHAPE = {"normalize": "mean_radius"}
+
+
 DEFAULT_VARIANTS = tuple((c, m) for c in ("gaussian", "student-t", "independent")
                          for m in ("exact", "interpolated", "kde")) + (("normal", "exact"),) + (
     ("gaussian", "exact", {"energy": 0.99}),
@@ -65,33 +58,10 @@ DEFAULT_VARIANTS = tuple((c, m) for c in ("gaussian", "student-t", "independent"
     ("gaussian", "exact", {**SIZE_SHAPE, "transform": "log"}),
     ("gaussian", "exact", dict(RECOMMENDED_OPTIONS)),
 )
+
+
 #: Generator options a variant may set (keyword options of GrainGenerator).
 VARIANT_OPTIONS = ("n_modes", "energy", "normalize", "transform", "radius_floor", "calibrate")
-_CSV_FIELDS = ("check", "set", "descriptor", "statistic", "pvalue", "n_real", "n_other",
-               "real_median", "other_median")
-
-
-def variant_name(copula: str, marginal: str, options: dict | None = None) -> str:
-    """``"gaussian/exact"``...; ``"normal"`` for the multivariate normal (no marginals).
-
-    Generator options follow in brackets, in a fixed order:
-    ``"gaussian/exact [mean_radius, log, energy=0.98]"``.
-    """
-    base = "normal" if copula == "normal" else f"{copula}/{marginal}"
-    options = dict(options or {})
-    parts = []
-    if options.get("normalize") is not None:
-        parts.append(str(options["normalize"]))
-    if options.get("transform", "linear") != "linear":
-        parts.append(str(options["transform"]))
-    for key in ("energy", "n_modes", "radius_floor"):
-        if options.get(key) is not None:
-            parts.append(f"{key}={options[key]:g}")
-    if options.get("calibrate") is not None:
-        from ..generate._generator import calibrate_names
-
-        parts.append("calibrate=" + "+".join(calibrate_names(options["calibrate"])))
-    return f"{base} [{', '.join(parts)}]" if parts else base
 
 
 def _check_variants(variants) -> tuple[tuple[str, str, dict], ...]:
@@ -114,273 +84,6 @@ def _check_variants(variants) -> tuple[tuple[str, str, dict], ...]:
     if not out:
         raise ParameterError(f"`variants` must hold at least one variant, got {variants!r}")
     return tuple(out)
-
-
-def _clean(obj):
-    """JSON-safe copy: numpy scalars to Python, non-finite floats to None."""
-    if isinstance(obj, dict):
-        return {str(k): _clean(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_clean(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _clean(obj.tolist())
-    if isinstance(obj, np.generic):
-        obj = obj.item()
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    return obj
-
-
-@dataclass(frozen=True)
-class VariantScore:
-    """How one copula / marginal variant matches the real grains.
-
-    Attributes
-    ----------
-    name, copula, marginal : str
-    mean_statistic : float
-        Mean KS statistic over descriptors and sizes (lower is better).
-    max_statistic : float
-    min_pvalue : float
-    rejection_rate : float
-        Of the largest set.
-    tables : dict of int to KSTable
-        Per set size, generated vs real radial descriptors.
-    options : dict
-        Generator options of the variant (``normalize``, ``transform``, ``energy``...).
-    n_modes : int
-        Modes generated (chosen by ``energy`` when given).
-    seed_statistics : tuple of float
-        Mean KS statistic of each replicate set (independent seeds; the first is
-        ``mean_statistic``). More than one only for the variants replicated to measure the
-        seed-to-seed spread (see :func:`validation_study`).
-    """
-
-    name: str
-    copula: str
-    marginal: str
-    mean_statistic: float
-    max_statistic: float
-    min_pvalue: float
-    rejection_rate: float
-    tables: dict = field(default_factory=dict)
-    options: dict = field(default_factory=dict)
-    n_modes: int = 0
-    seed_statistics: tuple = ()
-
-    @property
-    def spread(self) -> float:
-        """Standard deviation of :attr:`seed_statistics` (NaN with fewer than 2 replicates)."""
-        s = np.asarray(self.seed_statistics, dtype=float)
-        return float(np.std(s, ddof=1)) if len(s) >= 2 else float("nan")
-
-    def to_dict(self) -> dict:
-        return {"name": self.name, "copula": self.copula, "marginal": self.marginal,
-                "options": dict(self.options), "n_modes": self.n_modes,
-                "mean_statistic": self.mean_statistic, "max_statistic": self.max_statistic,
-                "min_pvalue": self.min_pvalue, "rejection_rate": self.rejection_rate,
-                "seed_statistics": list(self.seed_statistics), "spread": self.spread,
-                "tables": {str(k): t.to_dict() for k, t in self.tables.items()}}
-
-
-@dataclass(frozen=True)
-class HeldoutCheck:
-    """Generator refitted on a random share of the real grains, compared with the rest.
-
-    Attributes
-    ----------
-    n_train, n_test, n_generated : int
-    vs_test : KSTable
-        Generated vs the held-out grains (radial descriptors).
-    vs_train : KSTable
-        Generated vs the grains it was fitted on.
-    train_vs_test : KSTable
-        The real training grains vs the held-out ones: the reference. When the two real halves
-        already differ, no generator fitted on one can match the other better.
-    test_names : tuple of str
-    seed : int
-    vs_test_exact : KSTable or None
-        Generated vs the exact properties of the held-out grains' original meshes (None when
-        the dataset has none).
-    """
-
-    n_train: int
-    n_test: int
-    n_generated: int
-    vs_test: KSTable
-    vs_train: KSTable
-    train_vs_test: KSTable
-    test_names: tuple[str, ...]
-    seed: int
-    vs_test_exact: KSTable | None = None
-
-    def to_dict(self) -> dict:
-        return {"n_train": self.n_train, "n_test": self.n_test, "n_generated": self.n_generated,
-                "vs_test": self.vs_test.to_dict(), "vs_train": self.vs_train.to_dict(),
-                "train_vs_test": self.train_vs_test.to_dict(),
-                "vs_test_exact": (None if self.vs_test_exact is None
-                                  else self.vs_test_exact.to_dict()),
-                "test_names": list(self.test_names), "seed": self.seed}
-
-
-@dataclass(frozen=True)
-class ValidationReport:
-    """Results of :func:`validation_study`.
-
-    Attributes
-    ----------
-    sizes : tuple of int
-    default_variant : str
-        The generator of the main tables (``"gaussian/exact"``: the paper's method).
-    radial : dict of int to KSTable
-        Per size: generated vs the real grains' radial-mesh descriptors.
-    exact : dict of int to KSTable
-        Per size: generated vs the exact properties of the original meshes (descriptors the
-        dataset provides).
-    rejection_rates : dict of int to float
-    seeds : dict of int to int
-        Seed of each generated set (``GrainGenerator.sample(size, seed)`` regenerates it).
-    heldout : HeldoutCheck or None
-    coefficient_dependence : DependenceComparison
-    descriptor_dependence : DependenceComparison
-    variants : tuple of VariantScore
-    best : str
-        Name of the variant with the lowest mean KS statistic.
-    ties : tuple of str
-        Variants whose mean KS statistic is within ``2 * best_spread`` of the best one's (the
-        best included): their ranking is within the seed-to-seed noise, call them a tie.
-    best_spread : float
-        Seed-to-seed standard deviation of the best variant's mean KS statistic (NaN when
-        ``spread_seeds < 2``).
-    settings : dict
-        n_real, n_modes, descriptors, variant sizes, seed, radius floor...
-    """
-
-    sizes: tuple[int, ...]
-    default_variant: str
-    radial: dict
-    exact: dict
-    rejection_rates: dict
-    seeds: dict
-    heldout: HeldoutCheck | None
-    coefficient_dependence: DependenceComparison
-    descriptor_dependence: DependenceComparison
-    variants: tuple[VariantScore, ...]
-    best: str
-    settings: dict = field(default_factory=dict)
-    ties: tuple[str, ...] = ()
-    best_spread: float = float("nan")
-
-    def to_dict(self) -> dict:
-        return _clean({
-            "sizes": list(self.sizes), "default_variant": self.default_variant,
-            "radial": {str(k): t.to_dict() for k, t in self.radial.items()},
-            "exact": {str(k): t.to_dict() for k, t in self.exact.items()},
-            "rejection_rates": {str(k): v for k, v in self.rejection_rates.items()},
-            "seeds": {str(k): v for k, v in self.seeds.items()},
-            "heldout": None if self.heldout is None else self.heldout.to_dict(),
-            "coefficient_dependence": self.coefficient_dependence.to_dict(),
-            "descriptor_dependence": self.descriptor_dependence.to_dict(),
-            "variants": [v.to_dict() for v in self.variants], "best": self.best,
-            "ties": list(self.ties), "best_spread": self.best_spread,
-            "settings": self.settings,
-        })
-
-    def to_json(self, path: str | os.PathLike) -> Path:
-        """Write :meth:`to_dict` as JSON (atomically; non-finite numbers become null)."""
-        return write_json(path, self.to_dict())
-
-    def summary_tables(self) -> list[tuple]:
-        """Printable ``(title, headers, rows)`` tables: KS p-values per set size (exact original
-        meshes first, then radial meshes), the held-out check, the dependence checks and the variants."""
-        descriptors = self.radial[self.sizes[0]].descriptors
-        headers = ("set size", "rejection %", *(f"p {d}" for d in descriptors))
-        tables = []
-        n_ang = int(self.settings.get("angularity") or 0)
-        subset = (f"; angularity on the first {n_ang} grains of each set"
-                  if n_ang and "angularity" in descriptors else "")
-        # the original scans first: they are what the generated grains must be like; the
-        # radial meshes (like for like) beside them
-        for title, per_size in (("generated vs real grains (original meshes, exact)", self.exact),
-                                ("generated vs real grains (radial meshes)", self.radial)):
-            rows = [(size, 100.0 * self.rejection_rates[size],
-                     *(per_size[size].pvalue(d) if d in per_size[size].descriptors
-                       else float("nan") for d in descriptors))
-                    for size in self.sizes if size in per_size]
-            if rows:
-                tables.append((f"KS p-values, {title}{subset}", headers, rows))
-        if self.heldout is not None:
-            h = self.heldout
-            for what, table in (("original meshes, exact", h.vs_test_exact),
-                                ("radial meshes", h.vs_test)):
-                if table is not None:
-                    tables.append((f"Held-out check: {h.n_generated} grains generated from a "
-                                   f"model of {h.n_train} grains, against the {h.n_test} held "
-                                   f"out ({what}){subset}", *table.summary_table()))
-        dep_rows = [(d.label, d.max_abs_diff, d.mean_abs_diff)
-                    for d in (self.coefficient_dependence, self.descriptor_dependence)]
-        tables.append(("Dependence: Kendall tau, real against generated",
-                       ("pairs", "max |diff|", "mean |diff|"), dep_rows))
-
-        def mark(name):
-            if name == self.best:
-                return " (best)"
-            return " (tie)" if name in self.ties else ""
-
-        var_rows = [(v.name + mark(v.name), v.mean_statistic, v.min_pvalue)
-                    for v in self.variants]
-        tables.append((f"Generator variants: lower mean KS statistic is closer; seed-to-seed "
-                       f"spread of the best {self.best_spread:.3g}, variants within twice that "
-                       "are ties", ("variant", "mean KS statistic", "min p-value"), var_rows))
-        return tables
-
-    def summary_rows(self) -> list[dict]:
-        """Flat rows (keys ``check, set, descriptor, statistic, pvalue, n_real, n_other,
-        real_median, other_median``) of every KS test and summary, for printing or CSV."""
-        rows: list[dict] = []
-
-        def add(check: str, set_: str, table: KSTable) -> None:
-            for r in table.rows:
-                rows.append({"check": check, "set": set_, **r.to_dict()})
-
-        for size in self.sizes:
-            add("generated vs real radial", str(size), self.radial[size])
-        for size in self.sizes:
-            if size in self.exact:
-                add("generated vs real exact mesh", str(size), self.exact[size])
-        if self.heldout is not None:
-            h = self.heldout
-            if h.vs_test_exact is not None:
-                add("held-out: generated vs test exact mesh", str(h.n_generated),
-                    h.vs_test_exact)
-            add("held-out: generated vs test", str(h.n_generated), h.vs_test)
-            add("held-out: generated vs train", str(h.n_generated), h.vs_train)
-            add("held-out: real train vs test", str(h.n_train), h.train_vs_test)
-        for dep in (self.coefficient_dependence, self.descriptor_dependence):
-            for what, value in (("max |tau diff|", dep.max_abs_diff),
-                                ("mean |tau diff|", dep.mean_abs_diff)):
-                rows.append({"check": "dependence", "set": dep.label, "descriptor": what,
-                             "statistic": value, "pvalue": None, "n_real": dep.n_real,
-                             "n_other": dep.n_other, "real_median": None, "other_median": None})
-        for v in self.variants:
-            mark = (" (best)" if v.name == self.best
-                    else " (tie with best)" if v.name in self.ties else "")
-            rows.append({"check": "variant" + mark,
-                         "set": v.name, "descriptor": "mean KS statistic",
-                         "statistic": v.mean_statistic, "pvalue": v.min_pvalue, "n_real": None,
-                         "n_other": None, "real_median": None, "other_median": None})
-        return rows
-
-    def to_csv(self, path: str | os.PathLike) -> Path:
-        """Write :meth:`summary_rows` as CSV (atomically; empty cells for missing values)."""
-        import csv
-
-        with atomic_write(path, "w") as handle:
-            writer = csv.DictWriter(handle, fieldnames=list(_CSV_FIELDS))
-            writer.writeheader()
-            for row in self.summary_rows():
-                writer.writerow({k: ("" if row.get(k) is None else row[k]) for k in _CSV_FIELDS})
-        return Path(path)
 
 
 def _check_sizes(sizes, name: str) -> tuple[int, ...]:
@@ -434,7 +137,10 @@ def validation_study(dataset, model=None, *, sizes: Sequence[int] = DEFAULT_SIZE
         variants that do not set ``n_modes`` / ``energy`` / ``radius_floor`` themselves).
     generator_options : dict, optional
         More options of the default generator (and of the held-out check), as for a variant.
-        Default: none, the paper's method.
+        Default: none, with ``copula="gaussian"``, ``marginal="exact"`` the paper's method.
+        ``grainshape validate`` and ``demo`` (:mod:`grainshape.commands`) pass the options of
+        their generator (the ``calibrated`` preset unless another is named). The default
+        generator is always among the scored variants (``"(default)"`` in the table).
     spread_seeds : int
         The best variant and the default one are regenerated with this many independent seeds
         in all; the standard deviation of the best one's score, ``best_spread``, decides which
@@ -487,9 +193,15 @@ def validation_study(dataset, model=None, *, sizes: Sequence[int] = DEFAULT_SIZE
                               heldout_fraction))
     coef_dep, desc_dep = _dependence_checks(real, *largest, n_dependence_modes)
     default_name = variant_name(copula, marginal, default_options)
+    if default_name not in {variant_name(*v) for v in variants}:
+        variants = (*variants, (copula, marginal, default_options))   # the default is scored
     scores, best, ties, best_spread = _variant_scores(real, variants, variant_sizes,
                                                       spread_seeds, default_name)
+    from ..generate._presets import options_text
+
+    described = {"copula": copula, "marginal": marginal, **default.settings}
     settings = {"n_real": int(len(real.radii)), "n_modes": default.n_modes_,
+                "generator": options_text(described),
                 "generator_options": dict(default_options), "spread_seeds": int(spread_seeds),
                 "radius_floor": default.radius_floor_, "descriptors": list(real.descriptors),
                 "exact_descriptors": list(real.exact_descriptors),
@@ -640,6 +352,19 @@ def _heldout_check(real: _RealGrains, copula: str, marginal: str, options: dict,
     real_train = {k: v[train] for k, v in pick.items()}
     names = tuple(getattr(real.dataset, "names", ()) or ())
     d = real.descriptors
+    # the oracle: a perfect generator of the training grains, their own values drawn with
+    # replacement into a set of the generated set's size (validate._select scores the same)
+    oracle = np.sort(np.random.default_rng(real.seed("held-out oracle", size)).choice(train, size))
+    with warnings.catch_warnings():
+        # a set drawn with replacement has ties: scipy then takes the asymptotic p-value
+        warnings.filterwarnings("ignore", "ks_2samp: Exact calculation unsuccessful",
+                                RuntimeWarning)
+        oracle_radial = ks_table(real_test, {k: v[oracle] for k, v in pick.items()},
+                                 descriptors=d,
+                                 label=f"held-out: oracle {size} vs {n_test} test grains")
+        oracle_exact = _exact_vs(real, test, {k: np.asarray(real.props[k], float)[oracle]
+                                              for k in real.exact_descriptors},
+                                 size, n_test, what="oracle")
     return HeldoutCheck(
         n_train=len(train), n_test=n_test, n_generated=size,
         vs_test=ks_table(real_test, table, descriptors=d,
@@ -649,7 +374,8 @@ def _heldout_check(real: _RealGrains, copula: str, marginal: str, options: dict,
         train_vs_test=ks_table(real_train, real_test, descriptors=d,
                                label=f"held-out: {len(train)} training vs {n_test} test grains"),
         test_names=tuple(names[i] for i in test) if len(names) == n_grains else (),
-        seed=s, vs_test_exact=_exact_vs(real, test, table, size, n_test))
+        seed=s, vs_test_exact=_exact_vs(real, test, table, size, n_test),
+        oracle_vs_test=oracle_radial, oracle_vs_test_exact=oracle_exact)
 
 
 def _finite_count(values) -> int:
@@ -658,15 +384,18 @@ def _finite_count(values) -> int:
     return int(np.count_nonzero(np.isfinite(np.asarray(values, dtype=float))))
 
 
-def _exact_vs(real: _RealGrains, test: np.ndarray, table: dict, size: int, n_test: int):
-    """Generated grains vs the exact properties of the held-out originals (None without any)."""
+def _exact_vs(real: _RealGrains, test: np.ndarray, table: dict, size: int, n_test: int, *,
+              what: str = "generated"):
+    """``table`` (generated grains, or the training originals: ``what``) vs the exact
+    properties of the held-out originals (None without any)."""
     names = tuple(d for d in real.exact_descriptors
-                  if _finite_count(np.asarray(real.props[d], dtype=float)[test]) >= 2)
+                  if _finite_count(np.asarray(real.props[d], dtype=float)[test]) >= 2
+                  and d in table)
     if not names:
         return None
     test_props = {k: np.asarray(real.props[k], dtype=float)[test] for k in names}
     return ks_table(test_props, table, descriptors=names,
-                    label=f"held-out: generated {size} vs {n_test} test grains (exact)")
+                    label=f"held-out: {what} {size} vs {n_test} test grains (exact)")
 
 
 def _dependence_checks(real: _RealGrains, grains, table, n_modes: int):
