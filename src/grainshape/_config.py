@@ -47,6 +47,9 @@ def read_config(path: str | os.PathLike, section: str) -> dict:
         raise GrainReadError(path, f"cannot read the configuration file ({exc.strerror})") from exc
     except tomllib.TOMLDecodeError as exc:
         raise GrainReadError(path, f"is not valid TOML ({exc})") from exc
+    except UnicodeDecodeError as exc:
+        raise GrainReadError(path, f"is not a text (UTF-8) TOML file: byte {exc.start} cannot "
+                                   "be decoded") from exc
     table = data.get(section, {})
     if not isinstance(table, dict):
         raise GrainReadError(path, f"[{section}] must be a table, got {type(table).__name__}")

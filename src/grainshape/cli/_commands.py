@@ -264,6 +264,10 @@ def _cmd_specimen(args, console: Console, out) -> int:
         raise UsageError("grainshape specimen: the option --density is required (kg/m^3)")
     if (args.mass is None) == (args.count is None):
         raise UsageError("grainshape specimen: give --mass KG or --count N (one of them)")
+    clumps_given = sorted(k for k in ("clump_spheres", "clump_error") if k in args._given)
+    if clumps_given and args.format != "clumps":
+        raise UsageError(f"grainshape specimen: --{clumps_given[0].replace('_', '-')} applies "
+                         f"to --format clumps only, not --format {args.format}")
     clump = {k: v for k, v in (("n_spheres", args.clump_spheres),
                                ("target_error", args.clump_error)) if v is not None}
     run = specimen(args.model, args.grading, output=args.output, density=args.density,

@@ -8,6 +8,7 @@ import sys
 from collections.abc import Sequence
 
 from ..errors import GrainshapeError, ParameterError
+from ._bounds import check_options
 from ._commands import COMMANDS
 from ._console import Console
 from ._options import command_of, option_words, resolve_options
@@ -53,6 +54,7 @@ def _main(argv: Sequence[str] | None) -> int:
             parser.print_help()
             return 2
         args = resolve_options(args, args.command)
+        check_options(args, args.command, parser)
         if args.command in _NEEDS_OUTPUT and not args.output:
             raise UsageError(f"grainshape {args.command}: the option --output is required")
         console = Console(quiet=args.quiet, verbose=args.verbose)

@@ -27,11 +27,14 @@ def resolve_options(args: argparse.Namespace, command: str) -> argparse.Namespac
 
         values = read_config(args.config, command)
         known = vars(args)
+        applied = {}
         for key, value in values.items():
             if key not in known or key.startswith("_"):
                 raise UsageError(f"grainshape {command}: unknown option {key!r} in {args.config}")
             if known[key] in (None, False, []):
                 setattr(args, key, value)
+                applied[key] = key.replace("_", "-")
+        args._from_config = applied     # checked by grainshape.cli._bounds, named by key
     args._given = frozenset(k for k, v in vars(args).items()
                             if not k.startswith("_") and v not in (None, False, []))
     if hasattr(args, "preset") and args.preset is None:

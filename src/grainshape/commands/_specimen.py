@@ -47,6 +47,31 @@ class SpecimenRun:
     preset: object = None
 
 
+def _check_request(fmt: str, *, density, mass, count, max_vertices, clump_options) -> None:
+    """The numbers of a specimen request, refused before any model is read or grain drawn."""
+    from .._params import check_float, check_int
+    from ..specimen._specimen import MAX_GRAINS
+
+    check_float(density, "density", low=0.0, low_open=True)
+    check_float(mass, "mass", low=0.0, low_open=True, none=True)
+    check_int(count, "count", low=1, high=MAX_GRAINS, none=True)
+    if max_vertices is not None:
+        if fmt in ("clumps", "none"):
+            raise ParameterError(f"`max_vertices` does not apply to `fmt`={fmt!r}: "
+                                 + ("clumps are spheres" if fmt == "clumps" else
+                                    "no grain file is written"),
+                                 parameter="max_vertices", mentions={"fmt": fmt})
+        check_int(max_vertices, "max_vertices", low=4)
+    clump = dict(clump_options or {})
+    unknown = sorted(set(clump) - {"n_spheres", "target_error"})
+    if unknown:
+        raise ParameterError(f"`clump_options` takes n_spheres and target_error, got {unknown}",
+                             parameter="clump_options")
+    check_int(clump.get("n_spheres"), "n_spheres", low=1, none=True)
+    check_float(clump.get("target_error"), "target_error", low=0.0, high=1.0, low_open=True,
+                high_open=True, none=True)
+
+
 def specimen(model, grading, *, output, density: float, mass: float | None = None,
              count: int | None = None, fmt: str = _d.SPECIMEN["fmt"],
              seed: int = _d.SPECIMEN["seed"],
@@ -79,10 +104,16 @@ def specimen(model, grading, *, output, density: float, mass: float | None = Non
         raise ParameterError(f"`fmt` must be one of {', '.join(SPECIMEN_FORMATS)}, got {fmt!r}")
     if figure_format not in ("png", "svg", "pdf"):
         raise ParameterError(f"`figure_format` must be png, svg or pdf, got {figure_format!r}")
+    _check_request(fmt, density=density, mass=mass, count=count, max_vertices=max_vertices,
+                   clump_options=clump_options)
     target = grading_of(grading)
     target.check_complete()
     choice = preset_of(model, preset=preset, options=options, rng=seed)
     generator = open_model_generator(model, choice.options)
+    # sizes in mm need the model's length unit: refused here, before the draw, with a remedy
+    unit_to_mm(getattr(generator.model_, "unit_", ""), what=f"the model {model}",
+               remedy="it was analysed without a unit; analyse the scans again with theirs "
+                      "(grainshape analyze ... --unit mm)")
     sp = draw_specimen(generator, target, density=density, mass=mass, count=count, rng=seed,
                        shapes=shapes, progress=bar("sieve sizes"))
     ds = generator.model_.directions_

@@ -19,7 +19,7 @@ from ..errors import GrainReadError, ParameterError
 from ..units import mm_per as unit_to_mm
 
 __all__ = ["Grading", "read_grading", "passing_percent", "DEFAULT_SIEVES_MM",
-           "unit_to_mm", "PRESETS", "grading_of"]
+           "unit_to_mm", "PRESETS", "grading_of", "SIEVE_RANGE_MM"]
 
 #: Default sieve series for a sieve analysis: apertures in a ratio of about sqrt(2) (mm).
 DEFAULT_SIEVES_MM = (1.0, 1.4, 2.0, 2.8, 4.0, 5.6, 8.0, 11.2, 16.0, 22.4, 31.5, 45.0, 63.0, 90.0,
@@ -29,6 +29,10 @@ DEFAULT_SIEVES_MM = (1.0, 1.4, 2.0, 2.8, 4.0, 5.6, 8.0, 11.2, 16.0, 22.4, 31.5, 
 #: standard (docs/dem.md says which sources were found), so none is hard-coded from memory; give
 #: the curve of your specification as a CSV file.
 PRESETS: dict[str, tuple[tuple[float, float], ...]] = {}
+
+#: The sieve apertures a grading may have (mm): from 1 micrometre to 10 m. Beyond, sizes and
+#: masses of grains leave what floating point and DEM codes carry (1e100 mm overflows a mass).
+SIEVE_RANGE_MM = (1e-3, 1e4)
 
 
 @dataclass(frozen=True)
@@ -74,6 +78,11 @@ def _check(sieves, passing, where: str) -> Grading:
         raise ParameterError(f"{where}sieve sizes and percentages must be finite numbers")
     if np.any(sieves <= 0):
         raise ParameterError(f"{where}sieve sizes must be positive, got {_mm(sieves.min())} mm")
+    lo, hi = SIEVE_RANGE_MM
+    if sieves.min() < lo or sieves.max() > hi:
+        bad = sieves.min() if sieves.min() < lo else sieves.max()
+        raise ParameterError(f"{where}the sieve {_mm(bad)} mm is outside the apertures of "
+                             f"grains, {lo:g} to {hi:g} mm")
     order = np.argsort(sieves, kind="stable")
     sieves, passing = sieves[order], passing[order]
     dup = np.flatnonzero(np.diff(sieves) == 0)

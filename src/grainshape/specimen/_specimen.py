@@ -162,6 +162,23 @@ def relative_classes(grading: Grading, score: np.ndarray) -> np.ndarray:
     return lower_sieve[k]
 
 
+def _check_reachable(grading: Grading, scores: np.ndarray) -> None:
+    """Refuse before any draw a class no relative size of the model's grains can reach (the
+    conditional draw would draw shapes for it until its cap): the relative sizes of generated
+    grains stay within those of the training grains, ``scores``."""
+    lo, hi = float(np.min(scores)), float(np.max(scores))
+    for a, b, _ in grading.classes():
+        pa = float(np.interp(a, grading.sieves_mm, grading.passing)) / 100.0
+        pb = float(np.interp(b, grading.sieves_mm, grading.passing)) / 100.0
+        if pb < lo or pa >= hi:
+            raise ParameterError(
+                f"the class {a:g}-{b:g} mm holds the mass quantiles {100 * pa:g}-{100 * pb:g} %, "
+                f"which the relative sizes of the model's {len(scores)} grains "
+                f"({100 * lo:.3g}-{100 * hi:.3g} %) never reach: the conditional draw cannot fill "
+                "it; use `shapes`='independent' or a model of more grains",
+                mentions={"shapes": "independent"})
+
+
 class _Pool:
     """The shapes of the seeded stream, drawn and measured as the classes ask for them.
 
@@ -279,6 +296,7 @@ def draw_specimen(generator, grading: Grading, *, density: float, mass: float | 
         t = radial_properties(train, ds, descriptors=("volume", "sieve_size"), unit=unit,
                               progress=progress)
         score = relative_size(t.sieve_size, t.volume)
+        _check_reachable(grading, score(t.sieve_size))
         c_pilot = t.volume * mm ** 3 / t.sieve_size ** 3
         # the shape factor of each class: that of the training grains of its relative size
         c_train_class = relative_classes(grading, score(t.sieve_size))
@@ -295,7 +313,12 @@ def draw_specimen(generator, grading: Grading, *, density: float, mass: float | 
     e_mass = np.array([density * c * x * 1e-9 for c, x in zip(c_class, e3, strict=True)])
     f = np.array([fr for *_, fr in classes])
     if mass is not None:
-        n = np.maximum(1, np.rint(f * mass / e_mass)).astype(int)
+        want = f * mass / e_mass
+        if not np.all(np.isfinite(want)) or want.sum() > MAX_GRAINS:
+            raise ParameterError(f"{mass:g} kg of this grading is about {want.sum():.3g} grains "
+                                 f"at {density:g} kg/m^3, more than the {MAX_GRAINS} this "
+                                 "command makes at once: lower --mass or raise the sieves")
+        n = np.maximum(1, np.rint(want)).astype(int)
         for a, b, fr in classes:
             lightest = density * c_pilot.min() * (a * 1e-3) ** 3
             if fr * mass < lightest:
