@@ -120,6 +120,28 @@ def _write_scan_report(result, analysis, folder, files: dict) -> None:
     files[SCAN_REPORT] = write_scan_report_csv(rows, Path(folder) / SCAN_REPORT)
 
 
+def _refuse_options_of_saved_generator(args, command: str) -> None:
+    """A saved generator keeps its settings: --preset and the generator options given with one
+    are refused (not silently left out), before any work."""
+    given = [arg for arg in ("preset", *GENERATOR_ARGS) if arg in args._given]
+    if not given:
+        return
+    from .._files import archive_kind
+    from ..commands import find_model_file
+    from ..errors import GrainshapeError
+
+    try:
+        path = find_model_file(args.model)
+        saved = archive_kind(path, what="grain generator or shape model") == "grain-generator"
+    except GrainshapeError:
+        return                     # the command itself says what is wrong with the file
+    if saved:
+        options = ", ".join(f"--{a.replace('_', '-')} {getattr(args, a)}" for a in given)
+        raise UsageError(f"grainshape {command}: {path} is a saved generator, its settings are "
+                         f"fixed: {options} does not apply (give the model.npz or the analysis "
+                         "folder to choose the generator)")
+
+
 @writes("analysis")
 def _cmd_analyze(args, console: Console, out) -> int:
     from .. import commands
@@ -166,6 +188,7 @@ def _cmd_analyze(args, console: Console, out) -> int:
 def _cmd_generate(args, console: Console, out) -> int:
     from .. import commands
 
+    _refuse_options_of_saved_generator(args, "generate")
     if args.preset == "auto":
         console.info("--preset auto: scoring the candidate generators on held-out grains ...")
     result = commands.generate(args.model, count=args.count, seed=args.seed,
@@ -264,6 +287,7 @@ def _cmd_specimen(args, console: Console, out) -> int:
         raise UsageError("grainshape specimen: the option --density is required (kg/m^3)")
     if (args.mass is None) == (args.count is None):
         raise UsageError("grainshape specimen: give --mass KG or --count N (one of them)")
+    _refuse_options_of_saved_generator(args, "specimen")
     clumps_given = sorted(k for k in ("clump_spheres", "clump_error") if k in args._given)
     if clumps_given and args.format != "clumps":
         raise UsageError(f"grainshape specimen: --{clumps_given[0].replace('_', '-')} applies "

@@ -47,7 +47,8 @@ def export_meshes(meshes: Sequence[TriangleMesh], *, output: str | os.PathLike,
                                     folder / layout.POLYHEDRA_REPORT)
         files[layout.POLYHEDRA_REPORT] = folder / layout.POLYHEDRA_REPORT
     if fmt == "yade":
-        grains = export.write_yade(meshes, folder / layout.YADE_GRAINS, convex=False)
+        grains = export.write_yade(meshes, folder / layout.YADE_GRAINS, convex=False,
+                                   prepared={"convex": True, "max_vertices": max_vertices})
         files[layout.YADE_GRAINS] = grains
         files[layout.YADE_SCRIPT] = export.write_yade_script(folder / layout.YADE_SCRIPT, grains)
     elif fmt == "lmgc90":

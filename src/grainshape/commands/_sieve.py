@@ -89,7 +89,7 @@ def read_grain_set(folder: str | os.PathLike, *, unit: str | None = None, strict
     result = load_grains(inputs, unit=unit or "", strict=strict, progress=progress)
     if not result.grains:
         raise GrainReadError(path, "holds no readable grain file and is not an analysis folder "
-                                   f"(no {layout.RADIAL_DATASET})")
+                                   f"(no {layout.RADIAL_DATASET}){_tried(path, result.failures)}")
     units = {g.unit for g in result.grains}
     grain_unit = unit or (units.pop() if len(units) == 1 else "")
     if not grain_unit and path.is_dir():
@@ -108,6 +108,24 @@ def read_grain_set(folder: str | os.PathLike, *, unit: str | None = None, strict
                     failures=tuple(result.failures), meshes=list(result.grains),
                     warnings=warnings,
                     elongation=np.asarray(d.elongation), flatness=np.asarray(d.flatness))
+
+
+def _tried(path: Path, failures, shown: int = 8) -> str:
+    """The files a sieve analysis tried, for the message of a folder without grains: each
+    unreadable one with its reason, or the files of the folder that are no grain files."""
+    if failures:
+        lines = [f.message for f in failures[:shown]]
+        more = len(failures) - len(lines)
+    elif path.is_dir():
+        files = sorted(q.name for q in path.iterdir() if q.is_file())
+        if not files:
+            return "; the folder is empty"
+        lines = [", ".join(files[:shown]) + " (not grain files: .stl, .obj, .ply, .off, "
+                 "point clouds)"]
+        more = len(files) - min(len(files), shown)
+    else:
+        return ""
+    return "; tried: " + "; ".join(lines) + (f"; and {more} more" if more > 0 else "")
 
 
 #: Mesh files of a result folder (its .csv / .txt files are tables, not point clouds).

@@ -150,7 +150,8 @@ def specimen(model, grading, *, output, density: float, mass: float | None = Non
 
             side = column_side(len(polys))
             grid = (side, side, int(np.ceil(len(polys) / side ** 2)))
-            export.write_yade(polys, stage / layout.YADE_GRAINS, convex=False, grid=grid)
+            export.write_yade(polys, stage / layout.YADE_GRAINS, convex=False, grid=grid,
+                              prepared={"convex": True, "max_vertices": max_vertices})
             export.write_yade_script(stage / layout.YADE_SCRIPT, stage / layout.YADE_GRAINS,
                                      density=density, box_margin=0.1, n_steps=5000)
             reduction = report.summary_table()

@@ -129,7 +129,7 @@ def write_yade(meshes: Sequence[TriangleMesh], path: str | os.PathLike, *,
                spacing: float | None = None, gap: float = 0.1,
                grid: tuple[int, int, int] | None = None, origin=(0.0, 0.0, 0.0),
                convex: bool = True, max_vertices: int | None = None,
-               scale: float | None = None,
+               scale: float | None = None, prepared: dict | None = None,
                rng=None, report: str | os.PathLike | None = None,
                progress: Callable[[Iterable], Iterable] | None = None, jobs: int = 1,
                scheduler=None) -> Path:
@@ -153,6 +153,10 @@ def write_yade(meshes: Sequence[TriangleMesh], path: str | os.PathLike, *,
     scale : float, optional
         Factor applied to the coordinates written. Default: from the grains' unit to metres
         (YADE works in SI units): 0.01 for "cm", 0.001 for "mm", 1 for "m" or an unknown unit.
+    prepared : dict, optional
+        What was done to ``meshes`` before (``{"convex": True, "max_vertices": 8}``: hulls
+        and reductions made by the caller), said in the header instead of ``convex`` and
+        ``max_vertices``, which then apply on top (usually ``False`` and ``None``).
     report : path-like, optional
         Also write the per-grain :class:`~grainshape.export.ReductionReport` as CSV there.
     progress : callable, optional
@@ -183,7 +187,10 @@ def write_yade(meshes: Sequence[TriangleMesh], path: str | os.PathLike, *,
         f"unit: grains in {','.join(units)}, coordinates multiplied by scale {scale!r}",
         f"grid: {' '.join(map(str, layout['grid']))} cells, spacing {layout['spacing'] * scale!r}, "
         f"lower corner {' '.join(repr(float(x) * scale) for x in layout['lower'])}",
-        f"convex: {bool(convex)}, max_vertices: {max_vertices}",
+        "convex: {}, max_vertices: {}".format(
+            *((bool(prepared.get("convex")) or bool(convex),
+               prepared.get("max_vertices") or max_vertices) if prepared is not None
+              else (bool(convex), max_vertices))),
     ]
 
     def chunks():
