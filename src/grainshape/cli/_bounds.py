@@ -141,6 +141,18 @@ def _config_type(action, value) -> str | None:
     return None
 
 
+def _typed_key(path, section: str, dest: str) -> str:
+    """The key of option ``dest`` as the config file spells it (``max-hole`` or ``max_hole``)."""
+    import tomllib
+
+    try:
+        with open(path, "rb") as handle:
+            table = tomllib.load(handle).get(section, {})
+    except (OSError, ValueError):
+        table = {}
+    return next((k for k in table if str(k).replace("-", "_") == dest), dest)
+
+
 def check_options(args: argparse.Namespace, command: str,
                   parser: argparse.ArgumentParser) -> None:
     """Refuse at once an option (or config value) outside its type or physical range.
@@ -153,7 +165,8 @@ def check_options(args: argparse.Namespace, command: str,
     """
     sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
     sp = sub.choices[command]
-    from_config = dict(getattr(args, "_from_config", {}) or {})
+    from_config = {dest: _typed_key(args.config, command, dest)
+                   for dest in getattr(args, "_from_config", None) or ()}
     for dest, key in from_config.items():
         action = _action_of(sp, dest)
         if action is None:

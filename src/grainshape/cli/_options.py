@@ -33,7 +33,7 @@ def resolve_options(args: argparse.Namespace, command: str) -> argparse.Namespac
                 raise UsageError(f"grainshape {command}: unknown option {key!r} in {args.config}")
             if known[key] in (None, False, []):
                 setattr(args, key, value)
-                applied[key] = key.replace("_", "-")
+                applied[key] = key
         args._from_config = applied     # checked by grainshape.cli._bounds, named by key
     args._given = frozenset(k for k, v in vars(args).items()
                             if not k.startswith("_") and v not in (None, False, []))
