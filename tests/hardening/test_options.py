@@ -393,13 +393,23 @@ def test_yade_header_says_the_hull_and_reduction_done(models, tmp_path, capsys):
     code, err, _ = _run(["export", "{stone}", "--format", "yade", "--max-vertices", "8", "-o",
                          str(out), "-q"], models, tmp_path, capsys)
     assert code == 0, err
-    header = [ln for ln in (out / "grains_yade.txt").read_text().splitlines()
-              if ln.startswith("# convex")]
-    assert header == ["# convex: True, max_vertices: 8"]
+    lines = (out / "grains_yade.txt").read_text().splitlines()
+    assert [ln for ln in lines if ln.startswith("# convex")] == ["# convex: True, max_vertices: 8"]
     # and the grain written has at most 8 vertices (the header says what the file holds)
-    block = [ln for ln in (out / "grains_yade.txt").read_text().splitlines()
-             if ln and not ln.startswith("#")][0].split()
+    block = next(ln for ln in lines if ln and not ln.startswith("#")).split()
     assert 4 <= int(block[1]) <= 8
+
+
+def test_lmgc90_index_says_the_hull_and_reduction_done(models, tmp_path, capsys):
+    import json
+
+    out = tmp_path / "dem"
+    code, err, _ = _run(["export", "{stone}", "--format", "lmgc90", "--max-vertices", "8", "-o",
+                         str(out), "-q"], models, tmp_path, capsys)
+    assert code == 0, err
+    index = json.loads((out / "lmgc90" / "index.json").read_text())
+    assert index["convex"] is True and index["max_vertices"] == 8
+    assert all(4 <= g["n_vertices"] <= 8 for g in index["grains"])
 
 
 def test_every_case_names_what_it_refuses():

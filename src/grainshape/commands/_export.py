@@ -52,8 +52,9 @@ def export_meshes(meshes: Sequence[TriangleMesh], *, output: str | os.PathLike,
         files[layout.YADE_GRAINS] = grains
         files[layout.YADE_SCRIPT] = export.write_yade_script(folder / layout.YADE_SCRIPT, grains)
     elif fmt == "lmgc90":
-        files[f"{layout.LMGC90}/"] = export.write_lmgc90(meshes, folder / layout.LMGC90,
-                                                         convex=False)
+        files[f"{layout.LMGC90}/"] = export.write_lmgc90(
+            meshes, folder / layout.LMGC90, convex=False,
+            prepared={"convex": True, "max_vertices": max_vertices})
     else:
         paths = export.write_meshes(meshes, folder, fmt, progress=progress)
         files[f"{len(paths)} {fmt} files"] = folder

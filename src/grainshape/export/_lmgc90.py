@@ -121,6 +121,7 @@ def write_lmgc90(meshes: Sequence[TriangleMesh], folder: str | os.PathLike, *,
                  spacing: float | None = None, gap: float = 0.1,
                  grid: tuple[int, int, int] | None = None, origin=(0.0, 0.0, 0.0),
                  scale: float | None = None, rng=None, density: float = 2650.0, friction: float = 0.5,
+                 prepared: dict | None = None,
                  progress: Callable[[Iterable], Iterable] | None = None, jobs: int = 1,
                scheduler=None) -> Path:
     """Write grains for LMGC90: one ``.npz`` per grain, a JSON index and a loader script.
@@ -145,6 +146,9 @@ def write_lmgc90(meshes: Sequence[TriangleMesh], folder: str | os.PathLike, *,
         unit (0.01 for "cm"...), 1 for an unknown unit.
     density, friction : float
         Written into the loader script (kg/m^3, Coulomb coefficient).
+    prepared : dict, optional
+        What the caller already did to ``meshes`` (``{"convex": True, "max_vertices": 8}``),
+        recorded in the index with ``convex`` and ``max_vertices`` of this call.
     progress : callable, optional
         Wraps the iterable of grains during convexification / reduction.
     jobs, scheduler
@@ -185,7 +189,10 @@ def write_lmgc90(meshes: Sequence[TriangleMesh], folder: str | os.PathLike, *,
     index = {
         "format": _FORMAT, "format_version": _FORMAT_VERSION, "grainshape_version": __version__,
         "grain_unit": ",".join(units), "scale": scale,
-        "faces_are_one_based": True, "convex": bool(convex), "max_vertices": max_vertices,
+        "faces_are_one_based": True,
+        # what was done to the grains: here, or before by the caller (`prepared`)
+        "convex": bool(convex) or bool((prepared or {}).get("convex")),
+        "max_vertices": (prepared or {}).get("max_vertices") or max_vertices,
         "n_grains": len(entries), "spacing": layout["spacing"] * scale, "grid": layout["grid"],
         "box": {"lower": [float(x) for x in layout["lower"] * scale],
                 "upper": [float(x) for x in layout["upper"] * scale]},
