@@ -419,3 +419,27 @@ def test_every_case_names_what_it_refuses():
     assert len(CASES) + len(REPORT_CASES) >= 60
     assert sum("--config" in argv for argv, _, _ in
                [*CASES.values(), *REPORT_CASES.values()]) >= 15
+
+
+def test_the_library_refuses_the_same_requests_by_parameter(models, tmp_path):
+    from grainshape.commands import sieve_analysis, specimen
+    from grainshape.errors import ParameterError
+    from grainshape.generate import GrainGenerator
+    from grainshape.pod import ShapeModel
+    from grainshape.specimen import draw_specimen, grading_of
+
+    for sieves in ([1.0, 1e300], [1e-9, 1.0]):
+        with pytest.raises(ParameterError, match=r"apertures from 0\.001 to 10000 mm") as info:
+            sieve_analysis(models["study"], sieves_mm=sieves)
+        assert info.value.parameter == "sieves_mm"
+    generator = GrainGenerator().fit(ShapeModel.load(models["study"] / "model.npz"))
+    grading = grading_of(((10.0, 30.0), (0.0, 100.0)))
+    with pytest.raises(ParameterError, match=r"`count` must be at most 200000"):
+        draw_specimen(generator, grading, density=2700, count=10 ** 20)
+    with pytest.raises(ParameterError, match=r"more than the 200000 this command makes"):
+        draw_specimen(generator, grading_of(((0.001, 0.002), (0.0, 100.0))), density=2700,
+                      mass=1000.0)
+    with pytest.raises(ParameterError, match=r"`max_vertices` does not apply") as info:
+        specimen(models["study"], tmp_path / "none.csv", output=tmp_path / "out",
+                 density=2700, count=5, fmt="clumps", max_vertices=8)
+    assert info.value.parameter == "max_vertices" and not (tmp_path / "out").exists()

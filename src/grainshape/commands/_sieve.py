@@ -23,7 +23,7 @@ from ..specimen import (
     shape_indices,
     unit_to_mm,
 )
-from ..specimen._grading import write_grading_csv
+from ..specimen._grading import SIEVE_RANGE_MM, write_grading_csv
 from . import _layout as layout
 
 __all__ = ["GrainSet", "read_grain_set", "SieveAnalysis", "sieve_analysis",
@@ -190,6 +190,11 @@ def sieve_analysis(folder, *, sieves_mm=None, unit: str | None = None, strict: b
         if sieves.size < 1 or np.any(sieves <= 0) or np.any(np.diff(sieves) == 0):
             raise ParameterError(f"`sieves_mm` must be distinct positive apertures in mm, got "
                                  f"{list(sieves_mm)}")
+        lo, hi = SIEVE_RANGE_MM
+        if sieves[0] < lo or sieves[-1] > hi:
+            raise ParameterError(f"`sieves_mm` must be apertures from {lo:g} to {hi:g} mm, got "
+                                 f"{sieves[0] if sieves[0] < lo else sieves[-1]:g}",
+                                 parameter="sieves_mm")
     grains = read_grain_set(folder, unit=unit, strict=strict, progress=None)
     mm = unit_to_mm(grains.unit, what=f"the grains of {folder}")
     # the registry's opt-in descriptor sieve_size (mm), then the (cheaper) calipers

@@ -268,6 +268,9 @@ def draw_specimen(generator, grading: Grading, *, density: float, mass: float | 
         raise ParameterError(f"`mass` must be a positive number of kg, got {mass!r}")
     if count is not None and (isinstance(count, bool) or int(count) != count or count < 1):
         raise ParameterError(f"`count` must be a positive integer, got {count!r}")
+    if count is not None and count > MAX_GRAINS:
+        raise ParameterError(f"`count` must be at most {MAX_GRAINS} (the grains this command "
+                             f"makes at once), got {count!r}")
     grading.check_complete()
     classes = grading.classes()
     if count is not None and count < len(classes):
