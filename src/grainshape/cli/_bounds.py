@@ -12,15 +12,14 @@ the command line refuse sooner and in its own words.
 from __future__ import annotations
 
 import argparse
+import functools
 import math
 import numbers
 from dataclasses import dataclass
 
 from ..errors import ParameterError
-from ..specimen._grading import SIEVE_RANGE_MM
-from ..specimen._specimen import MAX_GRAINS
 
-__all__ = ["Bound", "BOUNDS", "check_options"]
+__all__ = ["Bound", "bounds", "check_options"]
 
 
 @dataclass(frozen=True)
@@ -37,37 +36,42 @@ class Bound:
     each: bool = False
 
 
-_SIEVES = Bound(SIEVE_RANGE_MM[0], SIEVE_RANGE_MM[1], each=True,
-                why=" mm (sieve apertures from 1 micrometre to 10 m)")
+@functools.cache
+def bounds() -> dict[str, dict[str, Bound]]:
+    """Option dest -> its bound, for every command (``"*"``) and per command (which wins);
+    built at the first check, so that ``grainshape --help`` imports no numerical module."""
+    from ..specimen._grading import SIEVE_RANGE_MM
+    from ..specimen._specimen import MAX_GRAINS
 
-#: option dest -> its bound, for every command ("*") and per command (which wins).
-BOUNDS: dict[str, dict[str, Bound]] = {
-    "*": {
-        "count": Bound(1, None, integer=True),
-        "seed": Bound(0, 2 ** 63 - 1, integer=True),
-        "max_vertices": Bound(4, 100_000, integer=True, why=" (4: a tetrahedron)"),
-        "max_hole": Bound(0.0, 1.0, why=" (a share of the surface)"),
-        "scale": Bound(0.0, 1e9, low_open=True),
-        "jobs": Bound(1, 4096, integer=True),
-        "angularity": Bound(0, None, integer=True),
-        "dem": Bound(0, None, integer=True),
-        "modes": Bound(1, None, integer=True),
-        "energy": Bound(0.0, 1.0, low_open=True, why=" (a share of the POD energy)"),
-        "directions": Bound(4, None, integer=True),
-        "sieves": _SIEVES,
-    },
-    "specimen": {
-        "count": Bound(1, MAX_GRAINS, integer=True,
-                       why=f" (a specimen has at most {MAX_GRAINS} grains)"),
-        "mass": Bound(0.0, 1e6, low_open=True,
-                      why=" kg (a specimen of at most 1000 t)"),
-        "density": Bound(1.0, 1e5,
-                         why=" kg/m^3 (the particle density of a solid grain)"),
-        "clump_error": Bound(0.0, 1.0, low_open=True, high_open=True,
-                             why=" (a relative volume and inertia error)"),
-        "clump_spheres": Bound(1, 10_000, integer=True, why=" (spheres per grain)"),
-    },
-}
+    sieves = Bound(SIEVE_RANGE_MM[0], SIEVE_RANGE_MM[1], each=True,
+                   why=" mm (sieve apertures from 1 micrometre to 10 m)")
+    return {
+        "*": {
+            "count": Bound(1, None, integer=True),
+            "seed": Bound(0, 2 ** 63 - 1, integer=True),
+            "max_vertices": Bound(4, 100_000, integer=True, why=" (4: a tetrahedron)"),
+            "max_hole": Bound(0.0, 1.0, why=" (a share of the surface)"),
+            "scale": Bound(0.0, 1e9, low_open=True),
+            "jobs": Bound(1, 4096, integer=True),
+            "angularity": Bound(0, None, integer=True),
+            "dem": Bound(0, None, integer=True),
+            "modes": Bound(1, None, integer=True),
+            "energy": Bound(0.0, 1.0, low_open=True, why=" (a share of the POD energy)"),
+            "directions": Bound(4, None, integer=True),
+            "sieves": sieves,
+        },
+        "specimen": {
+            "count": Bound(1, MAX_GRAINS, integer=True,
+                           why=f" (a specimen has at most {MAX_GRAINS} grains)"),
+            "mass": Bound(0.0, 1e6, low_open=True,
+                          why=" kg (a specimen of at most 1000 t)"),
+            "density": Bound(1.0, 1e5,
+                             why=" kg/m^3 (the particle density of a solid grain)"),
+            "clump_error": Bound(0.0, 1.0, low_open=True, high_open=True,
+                                 why=" (a relative volume and inertia error)"),
+            "clump_spheres": Bound(1, 10_000, integer=True, why=" (spheres per grain)"),
+        },
+    }
 
 
 def _is_number(value, integer: bool) -> bool:
@@ -176,8 +180,8 @@ def check_options(args: argparse.Namespace, command: str,
             raise ParameterError(f"{args.config}: [{command}] {key} = "
                              f"{_shown(getattr(args, dest))}: {why} "
                              f"(the value of {max(action.option_strings, key=len)})")
-    bounds = {**BOUNDS["*"], **BOUNDS.get(command, {})}
-    for dest, b in bounds.items():
+    table = bounds()
+    for dest, b in {**table["*"], **table.get(command, {})}.items():
         value = getattr(args, dest, None)
         if value is None or isinstance(value, bool) and dest == "angularity":
             continue                        # not set, or analyze's --angularity flag
