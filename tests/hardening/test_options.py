@@ -51,6 +51,8 @@ FILES = {
     "sieves_huge.toml": "[sieve]\nsieves = [1.0, 1e300]\n",
     "grading_number.toml": "[specimen]\ngrading = 3\n",
     "sizes_word.toml": '[validate]\nsizes = "a,b"\n',
+    "calibrate_number.toml": "[generate]\ncalibrate = 5\n",
+    "sizes_list.toml": '[validate]\nsizes = ["a", 3.5]\n',
     "clump_error_0.toml": '[specimen]\nformat = "clumps"\nclump-error = 0.0\n',
     "dem_negative.toml": "[report]\ndem = -3\n",
 }
@@ -275,6 +277,9 @@ CASES = {
     "generate_config_max_vertices_3": ([*GEN[:5], "stl", "--config",
                                         "{tmp}/max_vertices_3.toml"], 2,
                                        r"\[generate\] max-vertices must be an integer >= 4"),
+    "generate_config_calibrate_number": ([*GEN, "--config", "{tmp}/calibrate_number.toml"], 2,
+                                         r"\[generate\] calibrate = 5: must be a string or a "
+                                         r"list \(the value of --calibrate\)"),
     "generate_config_binary": ([*GEN, "--config", "{tmp}/bin.toml"], 1,
                                r"bin\.toml: is not a text \(UTF-8\) TOML file: byte 0"),
     # ---- export
@@ -301,6 +306,8 @@ CASES = {
                                      r"--angularity must be an integer >= 0"),
     "validate_config_sizes_word": (["validate", "{study}", "--config", "{tmp}/sizes_word.toml"],
                                    2, r"--sizes must be comma-separated integers"),
+    "validate_config_sizes_list": (["validate", "{study}", "--config", "{tmp}/sizes_list.toml"],
+                                   2, r"--sizes must be integers, got \['a', 3\.5\]"),
     # ---- analyze and demo
     "analyze_max_hole_5": (["analyze", "{stone}", "--max-hole", "5"], 2,
                            r"--max-hole must be .*got 5"),

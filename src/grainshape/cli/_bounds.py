@@ -139,10 +139,15 @@ def _config_type(action, value) -> str | None:
         return "must be an integer"
     if action.type is float and not _is_number(value, False):
         return "must be a number"
-    if action.type is None and action.nargs is None and not isinstance(value, (str, list)):
-        if action.dest not in ("sieves", "sizes", "calibrate"):
-            return "must be a string"
+    if action.type is None and action.nargs is None:
+        if action.dest in _LISTS:
+            return None if isinstance(value, (str, list)) else "must be a string or a list"
+        return None if isinstance(value, str) else "must be a string"
     return None
+
+
+#: String options a config file may also give as a TOML list.
+_LISTS = ("sieves", "sizes", "calibrate")
 
 
 def _typed_key(path, section: str, dest: str) -> str:

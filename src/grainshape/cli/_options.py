@@ -75,8 +75,10 @@ def explicit_generator_options(args) -> dict:
 def parse_sizes(text):
     if text is None:
         return None
-    if isinstance(text, (list, tuple)):
-        return tuple(int(v) for v in text)
+    if isinstance(text, (list, tuple)):    # from --config: integers only (3.5 is no size)
+        if not all(isinstance(v, int) and not isinstance(v, bool) for v in text):
+            raise UsageError(f"--sizes must be integers, got {list(text)!r}")
+        return tuple(text)
     try:
         return tuple(int(v) for v in str(text).split(",") if v.strip())
     except ValueError as exc:
