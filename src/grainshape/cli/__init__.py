@@ -3,6 +3,8 @@
 * ``_parser``: the argument parser of every subcommand (defaults from :mod:`grainshape._defaults`);
 * ``_options``: the effective options (command line > ``--config`` > ``--preset`` > default),
   their library parameters, and the record of a run (grainshape-config.toml);
+* ``_bounds``: the type and physical range of every numeric option and ``--config`` value,
+  checked before any work (the option, or the config file and key, named as typed);
 * ``_console``: where it prints (the only place that prints), tables;
 * ``_commands``: one function per subcommand, each writing its result folder through one
   transactional :func:`grainshape._files.output_folder`;
