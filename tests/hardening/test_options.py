@@ -255,6 +255,10 @@ CASES = {
     "generate_seed_huge": ([*GEN, "--seed", str(2 ** 70)], 2, r"--seed must be an integer .*<="),
     "generate_max_vertices_1e9": ([*GEN[:5], "stl", "--max-vertices", str(10 ** 9)], 2,
                                   r"--max-vertices must be an integer"),
+    "generate_none_max_vertices": ([*GEN, "--max-vertices", "8"], 2,
+                                   r"--max-vertices does not apply to --format none: no grain "
+                                   r"file is written"),
+    "generate_none_convex": ([*GEN, "--convex"], 2, r"--convex does not apply to --format none"),
     "generate_energy_zero": ([*GEN, "--energy", "0"], 2, r"--energy must be a finite number > 0"),
     "generate_energy_nan": ([*GEN, "--energy", "nan"], 2, r"--energy must be a finite number"),
     "generate_jobs_million": ([*GEN, "--jobs", "1000000"], 2,
@@ -314,6 +318,8 @@ CASES = {
     "analyze_config_binary": (["analyze", "{stone}", "--config", "{tmp}/bin.toml"], 1,
                               r"bin\.toml: is not a text \(UTF-8\) TOML file"),
     "demo_count_zero": (["demo", "--count", "0"], 2, r"--count must be an integer >= 1"),
+    "demo_none_max_vertices": (["demo", "--max-vertices", "8"], 2,
+                               r"--max-vertices does not apply to --format none"),
     "demo_max_vertices_3": (["demo", "--max-vertices", "3"], 2,
                             r"--max-vertices must be an integer >= 4"),
 }

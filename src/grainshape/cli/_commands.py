@@ -335,6 +335,10 @@ def _cmd_demo(args, console: Console, out) -> int:
 
     from .. import commands
 
+    if args.format == "none" and (args.max_vertices is not None or args.convex):
+        option = "--max-vertices" if args.max_vertices is not None else "--convex"
+        raise UsageError(f"grainshape demo: {option} does not apply to --format none (no grain "
+                         "file is written)")
     start = time.perf_counter()
     output = Path(args.output)
     result = commands.demo(output, directions=args.directions,

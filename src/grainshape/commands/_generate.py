@@ -228,6 +228,10 @@ def generate(model_path: str | os.PathLike, *, count: int = _d.GENERATE["count"]
         raise ParameterError(f"`properties` must be 'all' or 'basic', got {properties!r}")
     if max_vertices is not None:
         max_vertices = check_int(max_vertices, "max_vertices", low=4)
+    if fmt == "none" and (max_vertices is not None or convex):
+        name = "max_vertices" if max_vertices is not None else "convex"
+        raise ParameterError(f"`{name}` does not apply to `fmt`='none': no grain file is "
+                             "written", parameter=name, mentions={"fmt": "none"})
     if fmt in ("yade", "lmgc90") and count > 100_000:
         raise ParameterError(f"`count` of {count} grains in one {fmt} scene is beyond what a "
                              "polyhedral DEM run takes; write fewer or use `fmt`='none'",
