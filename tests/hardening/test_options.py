@@ -51,6 +51,7 @@ FILES = {
     "sieves_huge.toml": "[sieve]\nsieves = [1.0, 1e300]\n",
     "grading_number.toml": "[specimen]\ngrading = 3\n",
     "sizes_word.toml": '[validate]\nsizes = "a,b"\n',
+    "generated_number.toml": "[validate]\ngenerated = 5\n",
     "calibrate_number.toml": "[generate]\ncalibrate = 5\n",
     "sizes_list.toml": '[validate]\nsizes = ["a", 3.5]\n',
     "clump_error_0.toml": '[specimen]\nformat = "clumps"\nclump-error = 0.0\n',
@@ -312,6 +313,10 @@ CASES = {
                                    2, r"--sizes must be comma-separated integers"),
     "validate_config_sizes_list": (["validate", "{study}", "--config", "{tmp}/sizes_list.toml"],
                                    2, r"--sizes must be integers, got \['a', 3\.5\]"),
+    "validate_config_generated_number": (["validate", "{study}", "--config",
+                                          "{tmp}/generated_number.toml"], 2,
+                                         r"\[validate\] generated = 5: must be a string \(the "
+                                         r"value of --generated\)"),
     # ---- analyze and demo
     "analyze_max_hole_5": (["analyze", "{stone}", "--max-hole", "5"], 2,
                            r"--max-hole must be .*got 5"),

@@ -124,6 +124,13 @@ def _values(text, b: Bound) -> list:
     return out
 
 
+def _named(action) -> str:
+    """What the command line calls an option: its longest flag, or a positional's metavar."""
+    if action.option_strings:
+        return max(action.option_strings, key=len)
+    return str(action.metavar or action.dest.upper())
+
+
 def _action_of(sub: argparse.ArgumentParser, dest: str):
     return next((a for a in sub._actions if a.dest == dest), None)
 
@@ -183,8 +190,8 @@ def check_options(args: argparse.Namespace, command: str,
         why = _config_type(action, getattr(args, dest))
         if why is not None:
             raise ParameterError(f"{args.config}: [{command}] {key} = "
-                             f"{_shown(getattr(args, dest))}: {why} "
-                             f"(the value of {max(action.option_strings, key=len)})")
+                                 f"{_shown(getattr(args, dest))}: {why} "
+                                 f"(the value of {_named(action)})")
     table = bounds()
     for dest, b in {**table["*"], **table.get(command, {})}.items():
         value = getattr(args, dest, None)
@@ -201,5 +208,5 @@ def check_options(args: argparse.Namespace, command: str,
             if dest in from_config:
                 name = f"{args.config}: [{command}] {from_config[dest]}"
             else:
-                name = max(action.option_strings, key=len)
+                name = _named(action)
             raise ParameterError(f"{name} {why}, got {_shown(v)}")
