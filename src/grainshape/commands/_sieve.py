@@ -196,7 +196,10 @@ def sieve_analysis(folder, *, sieves_mm=None, unit: str | None = None, strict: b
                                  f"{sieves[0] if sieves[0] < lo else sieves[-1]:g}",
                                  parameter="sieves_mm")
     grains = read_grain_set(folder, unit=unit, strict=strict, progress=None)
-    mm = unit_to_mm(grains.unit, what=f"the grains of {folder}")
+    try:
+        mm = unit_to_mm(grains.unit, what=f"the grains of {folder}")
+    except ParameterError as exc:           # "give it as `unit`": named as the caller names it
+        raise ParameterError(str(exc), parameter="unit", mentions={"unit": None}) from None
     # the registry's opt-in descriptor sieve_size (mm), then the (cheaper) calipers
     sizes = compute_all(("sieve_size",), grains.measures(progress))["sieve_size"]
     lengths, thick = [], []
