@@ -27,11 +27,14 @@ def resolve_options(args: argparse.Namespace, command: str) -> argparse.Namespac
 
         values = read_config(args.config, command)
         known = vars(args)
+        applied = {}
         for key, value in values.items():
             if key not in known or key.startswith("_"):
                 raise UsageError(f"grainshape {command}: unknown option {key!r} in {args.config}")
             if known[key] in (None, False, []):
                 setattr(args, key, value)
+                applied[key] = key
+        args._from_config = applied     # checked by grainshape.cli._bounds, named by key
     args._given = frozenset(k for k, v in vars(args).items()
                             if not k.startswith("_") and v not in (None, False, []))
     if hasattr(args, "preset") and args.preset is None:
@@ -72,8 +75,10 @@ def explicit_generator_options(args) -> dict:
 def parse_sizes(text):
     if text is None:
         return None
-    if isinstance(text, (list, tuple)):
-        return tuple(int(v) for v in text)
+    if isinstance(text, (list, tuple)):    # from --config: integers only (3.5 is no size)
+        if not all(isinstance(v, int) and not isinstance(v, bool) for v in text):
+            raise UsageError(f"--sizes must be integers, got {list(text)!r}")
+        return tuple(text)
     try:
         return tuple(int(v) for v in str(text).split(",") if v.strip())
     except ValueError as exc:

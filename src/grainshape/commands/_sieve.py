@@ -23,7 +23,7 @@ from ..specimen import (
     shape_indices,
     unit_to_mm,
 )
-from ..specimen._grading import write_grading_csv
+from ..specimen._grading import SIEVE_RANGE_MM, write_grading_csv
 from . import _layout as layout
 
 __all__ = ["GrainSet", "read_grain_set", "SieveAnalysis", "sieve_analysis",
@@ -89,7 +89,7 @@ def read_grain_set(folder: str | os.PathLike, *, unit: str | None = None, strict
     result = load_grains(inputs, unit=unit or "", strict=strict, progress=progress)
     if not result.grains:
         raise GrainReadError(path, "holds no readable grain file and is not an analysis folder "
-                                   f"(no {layout.RADIAL_DATASET})")
+                                   f"(no {layout.RADIAL_DATASET}){_tried(path, result.failures)}")
     units = {g.unit for g in result.grains}
     grain_unit = unit or (units.pop() if len(units) == 1 else "")
     if not grain_unit and path.is_dir():
@@ -108,6 +108,24 @@ def read_grain_set(folder: str | os.PathLike, *, unit: str | None = None, strict
                     failures=tuple(result.failures), meshes=list(result.grains),
                     warnings=warnings,
                     elongation=np.asarray(d.elongation), flatness=np.asarray(d.flatness))
+
+
+def _tried(path: Path, failures, shown: int = 8) -> str:
+    """The files a sieve analysis tried, for the message of a folder without grains: each
+    unreadable one with its reason, or the files of the folder that are no grain files."""
+    if failures:
+        lines = [f.message for f in failures[:shown]]
+        more = len(failures) - len(lines)
+    elif path.is_dir():
+        files = sorted(q.name for q in path.iterdir() if q.is_file())
+        if not files:
+            return "; the folder is empty"
+        lines = [", ".join(files[:shown]) + " (not grain files: .stl, .obj, .ply, .off, "
+                 "point clouds)"]
+        more = len(files) - min(len(files), shown)
+    else:
+        return ""
+    return "; tried: " + "; ".join(lines) + (f"; and {more} more" if more > 0 else "")
 
 
 #: Mesh files of a result folder (its .csv / .txt files are tables, not point clouds).
@@ -172,8 +190,16 @@ def sieve_analysis(folder, *, sieves_mm=None, unit: str | None = None, strict: b
         if sieves.size < 1 or np.any(sieves <= 0) or np.any(np.diff(sieves) == 0):
             raise ParameterError(f"`sieves_mm` must be distinct positive apertures in mm, got "
                                  f"{list(sieves_mm)}")
+        lo, hi = SIEVE_RANGE_MM
+        if sieves[0] < lo or sieves[-1] > hi:
+            raise ParameterError(f"`sieves_mm` must be apertures from {lo:g} to {hi:g} mm, got "
+                                 f"{sieves[0] if sieves[0] < lo else sieves[-1]:g}",
+                                 parameter="sieves_mm")
     grains = read_grain_set(folder, unit=unit, strict=strict, progress=None)
-    mm = unit_to_mm(grains.unit, what=f"the grains of {folder}")
+    try:
+        mm = unit_to_mm(grains.unit, what=f"the grains of {folder}")
+    except ParameterError as exc:           # "give it as `unit`": named as the caller names it
+        raise ParameterError(str(exc), parameter="unit", mentions={"unit": None}) from None
     # the registry's opt-in descriptor sieve_size (mm), then the (cheaper) calipers
     sizes = compute_all(("sieve_size",), grains.measures(progress))["sieve_size"]
     lengths, thick = [], []
