@@ -39,7 +39,8 @@ def test_demo_writes_every_table_figure_and_the_report(tmp_path, capsys):
             and "calibrate=" + ",".join(CALIBRATED_OPTIONS["calibrate"]) in printed)
     assert "oracle pvalue" in printed and "perfect copy of the" in printed
     variants = printed.split("Generator variants")[1]
-    assert "gaussian/exact [mean_radius, log, calibrate=convexity+sphericity] (default)" in variants
+    assert ("gaussian/exact [mean_radius, log, calibrate="
+            + "+".join(CALIBRATED_OPTIONS["calibrate"]) + "] (default)") in variants
     for stem in FIGURES:
         assert (out / "figures" / f"{stem}.png").stat().st_size > 10_000, stem
     with open(out / "generated" / "properties.csv", newline="") as handle:
