@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["TriangleMesh"]
+__all__ = ["TriangleMesh", "subdivide_mesh"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -96,3 +96,19 @@ class TriangleMesh:
     def __repr__(self) -> str:
         return (f"TriangleMesh(name={self.name!r}, vertices={len(self.vertices)}, "
                 f"faces={len(self.faces)}, unit={self.unit!r})")
+
+
+def subdivide_mesh(vertices: np.ndarray, faces: np.ndarray, times: int = 1):
+    """Midpoint subdivision (each triangle into 4; shared edges split once); same geometry."""
+    v, f = np.asarray(vertices, float), np.asarray(faces, np.int64)
+    for _ in range(times):
+        edges = np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1)
+        uniq, inv = np.unique(edges, axis=0, return_inverse=True)
+        inv = inv.reshape(-1)
+        mid = len(v) + inv.reshape(3, -1).T  # (F, 3): midpoints of edges 01, 12, 20
+        v = np.vstack([v, 0.5 * (v[uniq[:, 0]] + v[uniq[:, 1]])])
+        a, b, c = f[:, 0], f[:, 1], f[:, 2]
+        m01, m12, m20 = mid[:, 0], mid[:, 1], mid[:, 2]
+        f = np.concatenate([np.stack([a, m01, m20], 1), np.stack([m01, b, m12], 1),
+                            np.stack([m20, m12, c], 1), np.stack([m01, m12, m20], 1)])
+    return v, f

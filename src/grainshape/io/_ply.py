@@ -154,6 +154,9 @@ def _ascii_body(body: bytes, elements, _endian, path):
                 raise GrainReadError(path, "PLY vertex element with list properties is not supported")
             cols = tuple(i for i, p in enumerate(el.props) if p.name in _VERTEX_COLUMNS)
             order = [p.name for p in el.props if p.name in _VERTEX_COLUMNS]
+            if not chunk:  # `element vertex 0`: nothing for numpy's reader (it would warn)
+                out["vertex"] = {name: np.zeros(0) for name in order}
+                continue
             try:
                 arr = np.loadtxt(io.StringIO("\n".join(chunk)), dtype=np.float64, usecols=cols,
                                  ndmin=2, comments=None)

@@ -10,12 +10,13 @@
   ``benchmarks/scan_accuracy.py``).
 """
 
+from ..mesh import subdivide_mesh
 from ._clean import CleanedPoints, clean_points, estimate_normals
 from ._fit import RadialFit, fit_radial_surface
 from ._repair import DEFAULT_MAX_FILLED, MeshRepair, close_mesh
 from ._report import plausible_size_warning, scan_report_section, write_scan_report_csv
 from ._scan import STAR_ROUGHNESS, SURFACES, ScanReport, check_surface, surface_from_scan
-from ._simulate import SimulatedScan, simulate_scan, subdivide_mesh, write_scan_ply
+from ._simulate import SimulatedScan, simulate_scan, write_scan_ply
 
 __all__ = ["surface_from_scan", "ScanReport", "SURFACES", "STAR_ROUGHNESS", "check_surface",
            "clean_points", "CleanedPoints", "estimate_normals", "fit_radial_surface", "RadialFit",

@@ -10,11 +10,19 @@
    ratio > 1.5). A flat face of the grain is never wider than the grain's own shadow, so a
    facet is not mistaken for a floor. ``floor="remove"`` insists (the plane is removed whenever it
    holds 5 % of the points), ``floor="keep"`` skips the step;
-2. **stray points**: the mean distance to the 8 nearest neighbours; points beyond 3 times its
-   median are dropped (a uniform scatter of stray points is a hundred times sparser than a scan
-   of a surface, uneven density changes the spacing by a factor 2 or so);
-3. **debris**: the points are linked within 4 times the median nearest-neighbour spacing; the
-   largest connected group is the grain, the other groups are dropped and counted;
+2. **stray points**, judged against the **local** point spacing, so that a scan whose density
+   varies 50 times (a scanner mesh's vertices: large flat triangles carry few of them) keeps its
+   sparse regions: ``s_i``, the distance of point ``i`` to its 3rd nearest neighbour, is
+   compared with the median ``s_j`` of its 8 nearest neighbours; a point is stray when it is
+   isolated (``s_i`` above 3 times that median) **and** off the surface of its neighbours (its
+   distance to their principal-component plane above half of ``s_i``). A point of a sparse
+   region lies in the plane of its neighbours however far they are; a flying pixel or a point of
+   the scatter around a scan lies off it;
+3. **debris**: the graph of the 8 nearest neighbours, an edge kept when it is at most 3 times
+   the geometric mean of its two points' spacings ``s`` (neighbours whose spacings differ up to
+   9 times stay linked); the largest connected group is the grain, the other groups are dropped
+   and counted: a blob away from the grain, and the scatter of stray points around a scan, whose
+   points are far from the grain compared with the grain's spacing;
 4. **normals**: kept from the file when it has them (``normals`` given), else estimated by
    principal components of the 16 nearest neighbours and oriented outward (away from the mean of
    the points, which is inside a star-shaped grain).
@@ -36,9 +44,11 @@ _FLOOR_TRIALS = 256
 _FLOOR_MIN = 0.05
 _FLOOR_SIDE = 0.95
 _FLOOR_SPREAD = 1.5
-_STRAY_K = 8
+_K = 8             # neighbours of the local tests
+_SPACING_K = 3     # spacing s_i: the distance to the 3rd nearest neighbour
 _STRAY_FACTOR = 3.0
-_LINK_FACTOR = 4.0
+_OFF_PLANE = 0.5
+_LINK_FACTOR = 3.0
 _NORMAL_K = 16
 
 
@@ -53,6 +63,8 @@ class CleanedPoints:
     stray_points: int
     debris_points: int
     debris_groups: int
+    spacing: np.ndarray  # (N,) local spacing: distance of each point to its 3rd nearest neighbour
+    noise: float = 0.0  # robust scale of the points' heights above their neighbours' planes
 
 
 def _plane_from(p3):
@@ -147,24 +159,33 @@ def clean_points(points, normals=None, *, floor: str = "auto",
             keep &= ~drop
     idx = np.flatnonzero(keep)
     n_stray = n_debris = n_groups = 0
-    if len(idx) > _STRAY_K + 1:
+    spacing = np.zeros(0)
+    noise = 0.0
+    if len(idx) > _K + 1:
         p = pts[idx]
-        tree = cKDTree(p)
-        dist, _ = tree.query(p, k=_STRAY_K + 1)
-        mean_d = dist[:, 1:].mean(axis=1)
-        stray = mean_d > _STRAY_FACTOR * np.median(mean_d)
+        dist, nb = cKDTree(p).query(p, k=_K + 1)
+        s = dist[:, _SPACING_K]
+        stray, noise = _stray(p, s, nb[:, 1:])
         n_stray = int(stray.sum())
-        idx, p = idx[~stray], p[~stray]
-        spacing = float(np.median(dist[~stray, 1]))
-        pairs = cKDTree(p).query_pairs(_LINK_FACTOR * max(spacing, 1e-300), output_type="ndarray")
-        g = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(p), len(p)))
+        good = np.flatnonzero(~stray)
+        # neighbour graph of the points kept (edges to stray points dropped)
+        remap = np.full(len(p), -1)
+        remap[good] = np.arange(len(good))
+        i = np.repeat(np.arange(len(good)), _K)
+        j = remap[nb[good, 1:]].ravel()
+        d = dist[good, 1:].ravel()
+        s_good = s[good]
+        ok = (j >= 0)
+        ok[ok] &= d[ok] <= _LINK_FACTOR * np.sqrt(s_good[i[ok]] * s_good[j[ok]])
+        g = coo_matrix((np.ones(int(ok.sum())), (i[ok], j[ok])), shape=(len(good), len(good)))
         n_comp, lab = connected_components(g, directed=False)
+        idx, spacing = idx[good], s_good
         if n_comp > 1:
             sizes = np.bincount(lab)
             main = lab == int(np.argmax(sizes))
             n_debris = int((~main).sum())
             n_groups = n_comp - 1
-            idx = idx[main]
+            idx, spacing = idx[main], spacing[main]
     p = pts[idx]
     if nrm is not None:
         ln = np.linalg.norm(nrm[idx], axis=1, keepdims=True)
@@ -173,4 +194,27 @@ def clean_points(points, normals=None, *, floor: str = "auto",
         n_out, source = nrm[idx] / ln, "file"
     else:
         n_out, source = estimate_normals(p), "estimated"
-    return CleanedPoints(p, n_out, source, n_floor, n_stray, n_debris, n_groups)
+    if len(spacing) != len(p):
+        spacing = _spacing(p)
+    return CleanedPoints(p, n_out, source, n_floor, n_stray, n_debris, n_groups, spacing, noise)
+
+
+def _spacing(p):
+    """(N,) local spacing: the distance of each point to its 3rd nearest neighbour."""
+    from scipy.spatial import cKDTree
+
+    if len(p) <= _SPACING_K:
+        return np.full(len(p), float(np.linalg.norm(np.ptp(p, axis=0))) if len(p) else 0.0)
+    return cKDTree(p).query(p, k=_SPACING_K + 1)[0][:, _SPACING_K]
+
+
+def _stray(p, s, nb):
+    """Points isolated relative to their neighbours' spacing and off their neighbours' plane; and
+    the noise: the robust scale (1.4826 x median) of every point's height above that plane."""
+    q = p[nb]
+    c = q.mean(axis=1)
+    _, vec = np.linalg.eigh(np.einsum("nki,nkj->nij", q - c[:, None], q - c[:, None]))
+    height = np.abs(np.einsum("ni,ni->n", p - c, vec[:, :, 0]))
+    ref = np.median(s[nb], axis=1)
+    out = (s > _STRAY_FACTOR * ref) & (height > _OFF_PLANE * s)
+    return out, 1.4826 * float(np.median(height))

@@ -39,7 +39,7 @@ import numpy as np
 
 from ..errors import ParameterError, StarShapeError
 
-__all__ = ["RadialFit", "fit_radial_surface", "geodesic_sphere", "unsupported_area"]
+__all__ = ["RadialFit", "fit_radial_surface", "geodesic_sphere"]
 
 #: smoothing = AUTO_SMOOTHING x (robust noise scale / size)^2 when not given (see fit_radial_surface)
 AUTO_SMOOTHING = 36_000.0
@@ -48,7 +48,6 @@ _TUKEY = 4.685
 _MIN_CUT = 2e-3   # Tukey cut-off never below 0.2 % of the size (clean, sharp-edged points)
 _OFF = 0.01      # a point counts as off the surface (refusal test) beyond max(cut, 1 % of the size)
 _MAD = 1.4826
-_POINTS_PER_BIN = 4.4
 
 
 @functools.lru_cache(maxsize=4)
@@ -57,7 +56,7 @@ def geodesic_sphere(level: int):
     from scipy.sparse import coo_matrix, identity
     from scipy.spatial import cKDTree
 
-    from ._simulate import subdivide_mesh
+    from ..mesh import subdivide_mesh
 
     t = (1.0 + 5 ** 0.5) / 2.0
     v = np.array([[-1, t, 0], [1, t, 0], [-1, -t, 0], [1, -t, 0], [0, -1, t], [0, 1, t],
@@ -118,6 +117,9 @@ class RadialFit:
         Robust standard deviation of the normal residuals of the inliers.
     smoothing : float
         The smoothing weight used on the fine sphere.
+    off : (N,) bool
+        Points off the fitted surface: normal residual beyond the robust cut-off and 1 % of the
+        size (stray points, and the sheets of a concave grain that no radial function reaches).
     """
 
     vertices: np.ndarray
@@ -127,6 +129,7 @@ class RadialFit:
     inlier: np.ndarray
     residual_scale: float
     smoothing: float
+    off: np.ndarray | None = None
 
 
 def _volume_centroid(v, f):
@@ -262,13 +265,14 @@ def fit_radial_surface(points, *, normals=None, centre=None, level: int = 5,
         smoothing = float(np.clip(AUTO_SMOOTHING * (coarse_scale / size) ** 2, 0.05, 5.0))
     x, w, scale, res, cut = _robust_solves(b, r, c, ok, _ltl(level), w, smoothing, 1, size)
     _check_radii(x, where)
-    rejected = float((np.abs(res) > max(cut, _OFF * size)).mean())
+    off = np.abs(res) > max(cut, _OFF * size)
+    rejected = float(off.mean())
     if rejected > max_rejected:
         raise StarShapeError(where, f"{100 * rejected:.1f}% of the points lie off the fitted "
                                     f"radial surface (more than {100 * max_rejected:g}%): the "
                                     "points do not describe a grain star-shaped about its centroid")
     verts = o + x[:, None] * nodes
-    return RadialFit(verts, faces.copy(), o, x, w > 0, scale, smoothing)
+    return RadialFit(verts, faces.copy(), o, x, w > 0, scale, smoothing, off)
 
 
 def _check_radii(x, where):
@@ -276,55 +280,3 @@ def _check_radii(x, where):
         raise StarShapeError(where, f"the centroid falls outside the points ({int((~(x > 0)).sum())} "
                                     f"of {len(x)} fitted radii are not positive); the grain is not "
                                     "star-shaped about it")
-
-
-def unsupported_area(fit: RadialFit, points: np.ndarray, level: int = 5):
-    """Share of the fitted surface that no point supports: (total, largest connected patch).
-
-    The point directions are binned on a coarse geodesic sphere, the finest (level 0 to 4) with at
-    least 4.4 points per triangle on average (so that a region sampled at 0.4 times the mean
-    density, the sparse side of a scan whose density varies by 4, still expects 7 points in four
-    triangles); a coarse triangle is unsupported when neither it nor any of its three edge
-    neighbours holds an inlier point, so that thinly sampled regions are not taken for holes, and
-    the empty triangles next to unsupported ones are added back (the ring that rule erodes). The areas
-    are those of the fitted fine triangles over the unsupported coarse ones (fine triangle ``k``
-    lies in coarse triangle ``k mod F_coarse`` by the subdivision's construction).
-    """
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
-    pts = np.asarray(points, dtype=np.float64)[fit.inlier]
-    n_coarse_faces = 20 * 4 ** np.arange(5)
-    ok = np.flatnonzero(len(pts) / n_coarse_faces >= _POINTS_PER_BIN)
-    lc = int(ok.max()) if len(ok) else 0
-    _, cf, _, _, _ = geodesic_sphere(lc)
-    d = pts - fit.centre
-    u = d / np.maximum(np.linalg.norm(d, axis=1), 1e-300)[:, None]
-    face, _ = _locate(u, lc)
-    count = np.bincount(face, minlength=len(cf))
-    # edge neighbours of the coarse triangles
-    e = np.concatenate([cf[:, [0, 1]], cf[:, [1, 2]], cf[:, [2, 0]]])
-    key = np.minimum(e[:, 0], e[:, 1]) * (int(cf.max()) + 1) + np.maximum(e[:, 0], e[:, 1])
-    order = np.argsort(key, kind="stable")
-    fo = np.tile(np.arange(len(cf)), 3)[order]
-    a, b = fo[0::2], fo[1::2]
-    near = count.copy()
-    np.add.at(near, a, count[b])
-    np.add.at(near, b, count[a])
-    empty = near == 0
-    # give back the ring the neighbour rule ate: empty triangles next to an unsupported one
-    grow = np.zeros(len(cf), bool)
-    grow[a[empty[b]]] = True
-    grow[b[empty[a]]] = True
-    empty |= grow & (count == 0)
-    v, f = fit.vertices, fit.faces
-    area = 0.5 * np.linalg.norm(np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]]), axis=1)
-    per_coarse = np.bincount(np.arange(len(f)) % len(cf), weights=area, minlength=len(cf))
-    total = float(per_coarse.sum())
-    if not empty.any():
-        return 0.0, 0.0
-    sel = empty[a] & empty[b]
-    g = coo_matrix((np.ones(int(sel.sum())), (a[sel], b[sel])), shape=(len(cf), len(cf)))
-    _, lab = connected_components(g, directed=False)
-    patch = np.bincount(lab[empty], weights=per_coarse[empty])
-    return float(per_coarse[empty].sum()) / total, float(patch.max()) / total

@@ -36,11 +36,19 @@ import numpy as np
 
 from ..errors import MeshQualityError, ParameterError, StarShapeError
 from ..mesh import TriangleMesh
+from ._gaps import unsupported_area
 
 __all__ = ["ScanReport", "surface_from_scan", "SURFACES", "STAR_ROUGHNESS", "check_surface"]
 
 #: the surface reconstructions that ``surface=`` (``--surface``) accepts
-SURFACES = ("auto", "star", "fit")
+SURFACES = ("auto", "star", "fit", "implicit")
+#: auto rule: the implicit surface replaces the radial fit when the fit leaves more than this
+#: share of the points off its surface (a concave grain; docs/scans.md)
+OFF_LIMIT = 0.01
+#: the implicit surface is taken only when its volume is within these shares of the radial fit's
+#: (the fit fills a concavity, it does not halve a grain; a hole wider than the band lets the
+#: outside into the implicit surface's inside)
+IMPLICIT_VOLUME = (0.7, 1.1)
 #: auto rule: the star mesh is kept when its area is at most this much above the fitted one's
 STAR_ROUGHNESS = 0.02
 #: auto rule: the star mesh is tried only when the fit's noise estimate is below this share of the
@@ -65,7 +73,11 @@ class ScanReport:
         Points (vertices) and faces in the file.
     surface : str
         The reconstruction used: "star", "fit", "mesh" (closed mesh as read), "mesh+fill" (holes
-        filled), "mesh+fit" (re-surfaced by the fit).
+        filled), "mesh+fit" (re-surfaced by the fit), "implicit" (the implicit surface of a
+        concave grain's points), "mesh+implicit".
+    surface_reason : str
+        Why that surface: e.g. "3.2% of the points lie off the radial fit (more than 1%): the
+        grain is not star-shaped about its centroid".
     normals : str
         "file", "estimated" or "" (meshes).
     outliers_removed : int
@@ -94,6 +106,7 @@ class ScanReport:
     points: int
     faces: int
     surface: str
+    surface_reason: str = ""
     normals: str = ""
     outliers_removed: int = 0
     floor_points_removed: int = 0
@@ -143,14 +156,14 @@ def _area(v, f):
 def _from_points(points, normals, *, surface, floor, max_filled, name, source, unit, where, rng):
     from ..io._pointcloud import surface_from_points
     from ._clean import clean_points
-    from ._fit import fit_radial_surface, unsupported_area
 
     n_in = len(points)
     _check_not_flat(points, where)
     base = dict(name=name, source=source, kind="points", points=n_in, faces=0)
     if surface == "star":  # the star triangulation through all the points, as read
         star = surface_from_points(points, name=name, source=source, unit=unit)
-        return star, ScanReport(surface="star", **base)
+        return star, ScanReport(surface="star", surface_reason="asked for (surface='star')",
+                                **base)
     cl = clean_points(points, normals, floor=floor, rng=rng)
     if len(cl.points) < 4:
         raise MeshQualityError(where, f"only {len(cl.points)} of {n_in} points are left after "
@@ -160,30 +173,40 @@ def _from_points(points, normals, *, surface, floor, max_filled, name, source, u
     base.update(normals=cl.normals_source, floor_points_removed=cl.floor_points,
                 debris_points_removed=cl.debris_points, components_dropped=cl.debris_groups,
                 dropped_fraction=cl.debris_points / n_in)
-    try:
-        fit = fit_radial_surface(cl.points, normals=cl.normals, where=where)
-    except StarShapeError:
-        if surface == "fit" or removed > STAR_REMOVED * n_in:
-            raise
-        fit = None
-    size = float(np.linalg.norm(np.ptp(cl.points, axis=0)))
-    if surface == "auto" and removed <= STAR_REMOVED * n_in and (
-            fit is None or fit.residual_scale < STAR_NOISE * size):
+    fit, refusal = _radial_fit(cl, surface, where)
+    star = _clean_vertex_set(cl, fit, removed, n_in, surface, name, source, unit)
+    if star is not None:
+        return star, ScanReport(surface="star", surface_reason=(
+            "a clean vertex set: the star triangulation through the points"), **{**base, "normals": ""})
+    off = 0.0 if fit is None else float(fit.off.mean())
+    grain = None
+    if surface != "fit" and (fit is None or surface == "implicit" or off > OFF_LIMIT):
+        # the share off the fit among the points of the grain's surface (stray points aside)
+        from ._implicit import surface_points
+
+        grain, spacing8 = surface_points(cl.points, None if fit is None else fit.inlier & ~fit.off)
+        off = 0.0 if fit is None else float((fit.off & grain).sum() / max(grain.sum(), 1))
+    if surface != "fit" and (fit is None or surface == "implicit" or off > OFF_LIMIT):
+        if surface == "implicit":
+            reason = "asked for (surface='implicit')"
+        elif fit is None:
+            reason = f"the radial fit describes no surface through the points ({refusal})"
+        else:
+            reason = (f"{100 * off:.1f}% of the points lie off the radial fit (more than "
+                      f"{100 * OFF_LIMIT:g}%): the grain is not star-shaped about its centroid")
         try:
-            star = surface_from_points(cl.points, name=name, source=source, unit=unit)
-        except StarShapeError:
-            if fit is None:
+            return _implicit(cl, grain, spacing8, fit, base, reason, max_filled=max_filled,
+                             name=name, source=source, unit=unit, where=where)
+        except (MeshQualityError, StarShapeError) as exc:
+            if fit is None or surface == "implicit":
                 raise
-            star = None
-        if star is not None and (fit is None or _area(star.vertices, star.faces) <= (
-                1 + STAR_ROUGHNESS) * _area(fit.vertices, fit.faces)):
-            return star, ScanReport(surface="star", **{**base, "normals": ""})
-    filled, largest = unsupported_area(fit, cl.points)
-    if filled > max_filled:
-        raise MeshQualityError(
-            where, f"has no points over {100 * filled:.1f}% of its fitted surface (the largest "
-                   f"gap {100 * largest:.1f}%), more than the limit of {100 * max_filled:g}% "
-                   "(--max-hole)")
+            failed = (f"{reason}, but the implicit surface failed ({exc.problem}): the radial "
+                      "fit is kept")
+    else:
+        failed = ""
+    filled, largest = unsupported_area(fit.vertices, fit.faces, cl.points,
+                                       cl.spacing)
+    _check_unseen(filled, largest, max_filled, "fitted", where)
     base.update(filled_fraction=filled, largest_hole_fraction=largest)
     rejected = int((~fit.inlier).sum())
     u = f" {unit}" if unit else ""
@@ -193,7 +216,102 @@ def _from_points(points, normals, *, surface, floor, max_filled, name, source, u
             f"points removed, {rejected} rejected by the robust weights)")
     mesh = TriangleMesh(fit.vertices, fit.faces, name=name, unit=unit, source=source,
                         notes=(note,))
-    return mesh, ScanReport(surface="fit", outliers_removed=cl.stray_points + rejected, **base)
+    reason = failed or (f"the points lie on one radial surface ({100 * off:.2f}% off it, at "
+                        f"most {100 * OFF_LIMIT:g}%)")
+    return mesh, ScanReport(surface="fit", surface_reason=reason,
+                            outliers_removed=cl.stray_points + rejected, **base)
+
+
+def _radial_fit(cl, surface, where):
+    """The radial fit of the cleaned points, or (None, why) when it describes no surface."""
+    from ._fit import fit_radial_surface
+
+    if surface == "implicit":
+        return None, ""
+    try:
+        return fit_radial_surface(cl.points, normals=cl.normals, where=where), ""
+    except StarShapeError as exc:
+        if surface == "fit":
+            raise
+        return None, exc.problem if hasattr(exc, "problem") else str(exc)
+
+
+def _clean_vertex_set(cl, fit, removed, n_in, surface, name, source, unit):
+    """The star mesh through the points when ``auto`` takes them for a clean vertex set, else None."""
+    from ..io._pointcloud import surface_from_points
+
+    size = float(np.linalg.norm(np.ptp(cl.points, axis=0)))
+    if not (surface == "auto" and removed <= STAR_REMOVED * n_in and (
+            fit is None or fit.residual_scale < STAR_NOISE * size or cl.noise < STAR_NOISE * size)):
+        return None
+    try:
+        star = surface_from_points(cl.points, name=name, source=source, unit=unit)
+    except StarShapeError:
+        return None
+    exact = cl.noise < STAR_NOISE * size  # the points lie on their neighbours' planes
+    if fit is not None and not exact and _area(star.vertices, star.faces) > (
+            1 + STAR_ROUGHNESS) * _area(fit.vertices, fit.faces):
+        return None
+    return star
+
+
+def _check_unseen(filled, largest, max_filled, what, where):
+    if filled > max_filled:
+        raise MeshQualityError(
+            where, f"has no points over {100 * filled:.1f}% of its {what} surface (the largest "
+                   f"gap {100 * largest:.1f}%), more than the limit of {100 * max_filled:g}% "
+                   "(--max-hole)")
+
+
+def _implicit(cl, grain, spacing8, fit, base, reason, *, max_filled, name, source, unit, where):
+    """The implicit surface of the grain's points (concave grains), checked and reported."""
+    from ..io._check import check_mesh, volume_centroid
+    from ._implicit import implicit_surface
+
+    noise = fit.residual_scale if fit is not None else 0.0
+    pts = cl.points[grain]
+    imp = implicit_surface(pts, cl.normals[grain] if cl.normals_source == "file" else None,
+                           spacing8[grain], noise=noise, where=where)
+    n_off = int((~grain).sum())
+    u = f" {unit}" if unit else ""
+    note = (f"implicit surface of {len(pts)} of {base['points']} points (signed distance of the "
+            f"oriented points, grid step {imp.step:.3g}{u}; {cl.floor_points} floor, "
+            f"{cl.stray_points} stray, {cl.debris_points} debris and {n_off} off-surface points "
+            f"removed): {reason}")
+    mesh = check_mesh(TriangleMesh(imp.vertices, imp.faces, name=name, unit=unit, source=source,
+                                   notes=(note,)))
+    _check_centroid_inside(mesh, where)
+    if fit is not None:
+        ratio = volume_centroid(mesh.vertices, mesh.faces)[0] / volume_centroid(
+            fit.vertices, fit.faces)[0]
+        if not IMPLICIT_VOLUME[0] <= ratio <= IMPLICIT_VOLUME[1]:
+            raise MeshQualityError(where, f"the implicit surface holds {100 * ratio:.0f}% of the "
+                                          "radial fit's volume (a gap in the points let the "
+                                          "outside in)")
+    filled, largest = unsupported_area(mesh.vertices, mesh.faces, pts, cl.spacing[grain])
+    _check_unseen(filled, largest, max_filled, "implicit", where)
+    base = {**base, "filled_fraction": filled, "largest_hole_fraction": largest}
+    return mesh, ScanReport(surface="implicit", surface_reason=reason,
+                            outliers_removed=cl.stray_points + n_off, **base)
+
+
+def _check_centroid_inside(mesh, where):
+    """StarShapeError when the volume centroid lies outside the solid (a ring, a hook)."""
+    from ..io._check import volume_centroid
+
+    v, f = mesh.vertices, mesh.faces
+    _, c = volume_centroid(v, f)
+    a, b, cc = v[f[:, 0]] - c, v[f[:, 1]] - c, v[f[:, 2]] - c
+    la, lb, lc = (np.linalg.norm(x, axis=1) for x in (a, b, cc))
+    det = np.einsum("ij,ij->i", a, np.cross(b, cc))
+    den = (la * lb * lc + np.einsum("ij,ij->i", a, b) * lc + np.einsum("ij,ij->i", b, cc) * la
+           + np.einsum("ij,ij->i", cc, a) * lb)
+    winding = float(np.sum(2.0 * np.arctan2(det, den)) / (4.0 * np.pi))
+    if winding < 0.5:
+        raise StarShapeError(where, "the volume centroid of the reconstructed surface lies "
+                                    "outside the grain (a ring or hook-shaped grain): the points "
+                                    "do not describe a grain star-shaped about its centroid, and "
+                                    "its radial function is not defined")
 
 
 def _sample(v, f, n, rng):
@@ -226,7 +344,7 @@ def _from_mesh(vertices, faces, *, surface, max_filled, name, source, unit, wher
             comp = next((_COMPONENTS.search(n) for n in out.notes if _COMPONENTS.search(n)), None)
             extra = {} if comp is None else dict(components_dropped=int(comp.group(1)) - 1,
                                                  dropped_fraction=float(comp.group(2)) / 100)
-            return out, ScanReport(surface="mesh", **base, **extra)
+            return out, ScanReport(surface="mesh", surface_reason="a closed mesh", **base, **extra)
         rep = close_mesh(vertices, faces, where=where, max_filled=max_filled, rng=rng)
         kept = (f"kept the largest of {rep.components_dropped + 1} components "
                 f"({100 * rep.dropped_fraction:.2g}% of the area dropped), "
@@ -237,7 +355,9 @@ def _from_mesh(vertices, faces, *, surface, max_filled, name, source, unit, wher
                 "edges repaired")
         out = check_mesh(TriangleMesh(rep.vertices, rep.faces, name=name, unit=unit,
                                       source=source, notes=(note,)))
-        return out, ScanReport(surface="mesh+fill", holes_filled=rep.holes_filled,
+        return out, ScanReport(surface="mesh+fill", surface_reason=(
+                                   "an open or multi-part mesh: holes filled"),
+                               holes_filled=rep.holes_filled,
                                filled_fraction=rep.filled_fraction,
                                largest_hole_fraction=rep.largest_hole_fraction,
                                components_dropped=rep.components_dropped,

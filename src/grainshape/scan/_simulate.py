@@ -20,6 +20,13 @@ into a seeded, realistic scan, either a **point cloud** or an **open mesh**:
   then the cap, holes and debris are cut away / added as faces, and ``nonmanifold`` "fin"
   triangles are glued onto existing edges (edges shared by three faces).
 
+* vertex sets (``kind="vertices"``, :func:`vertex_set`): the vertices of an unevenly refined copy
+  of the mesh, as a scanner's mesh saved as points: every triangle is split into ``4**l`` by a
+  regular grid of ``(2**l + 1) (2**l + 2) / 2`` points, ``l`` growing smoothly across the grain
+  from ``levels[0]`` to ``levels[1]`` (a density varying ``4**(levels[1] - levels[0])`` times; at
+  level 0 a triangle carries its 3 corners only: the large flat triangles of a decimated scan),
+  plus the same noise along the normal.
+
 Everything is drawn from one ``numpy.random.Generator`` (``rng``): same seed, same scan.
 :func:`write_scan_ply` writes a scan as a binary PLY with normals and colours, as scanner
 software exports it. Used by the tests and by ``benchmarks/scan_accuracy.py``.
@@ -33,9 +40,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ParameterError
-from ..mesh import TriangleMesh
+from ..mesh import TriangleMesh, subdivide_mesh
 
-__all__ = ["SimulatedScan", "simulate_scan", "write_scan_ply", "subdivide_mesh"]
+__all__ = ["SimulatedScan", "simulate_scan", "write_scan_ply", "vertex_set"]
 
 
 @dataclass(frozen=True)
@@ -63,22 +70,6 @@ class SimulatedScan:
     faces: np.ndarray | None
     truth: TriangleMesh
     params: dict
-
-
-def subdivide_mesh(vertices: np.ndarray, faces: np.ndarray, times: int = 1):
-    """Midpoint subdivision (each triangle into 4; shared edges split once); same geometry."""
-    v, f = np.asarray(vertices, float), np.asarray(faces, np.int64)
-    for _ in range(times):
-        edges = np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1)
-        uniq, inv = np.unique(edges, axis=0, return_inverse=True)
-        inv = inv.reshape(-1)
-        mid = len(v) + inv.reshape(3, -1).T  # (F, 3): midpoints of edges 01, 12, 20
-        v = np.vstack([v, 0.5 * (v[uniq[:, 0]] + v[uniq[:, 1]])])
-        a, b, c = f[:, 0], f[:, 1], f[:, 2]
-        m01, m12, m20 = mid[:, 0], mid[:, 1], mid[:, 2]
-        f = np.concatenate([np.stack([a, m01, m20], 1), np.stack([m01, b, m12], 1),
-                            np.stack([m20, m12, c], 1), np.stack([m01, m12, m20], 1)])
-    return v, f
 
 
 def _face_geometry(v, f):
@@ -139,14 +130,15 @@ def simulate_scan(mesh: TriangleMesh, *, kind: str = "points", n_points: int = 3
                   floor: bool = False, cut: float = 0.0, up=(0.0, 0.0, 1.0),
                   holes: int = 0, hole_size: float = 0.002, debris: int = 0,
                   debris_size: float = 0.003, nonmanifold: int = 0, subdivide: int = 2,
+                  levels: tuple[int, int] = (0, 3),
                   rng: int | np.random.Generator | None = 0) -> SimulatedScan:
     """A realistic, seeded scan of a clean closed mesh (see the module docstring).
 
     ``noise``, ``outliers``, ``cut``, ``hole_size`` and ``debris_size`` are fractions (of d_eq, of
     the number of points, of the area). ``normals`` is "clean", "noisy" or None.
     """
-    if kind not in ("points", "mesh"):
-        raise ParameterError(f"`kind` must be 'points' or 'mesh', got {kind!r}")
+    if kind not in ("points", "mesh", "vertices"):
+        raise ParameterError(f"`kind` must be 'points', 'mesh' or 'vertices', got {kind!r}")
     if normals not in ("clean", "noisy", None):
         raise ParameterError(f"`normals` must be 'clean', 'noisy' or None, got {normals!r}")
     for name, val in (("noise", noise), ("outliers", outliers), ("cut", cut)):
@@ -155,7 +147,7 @@ def simulate_scan(mesh: TriangleMesh, *, kind: str = "points", n_points: int = 3
     rng = np.random.default_rng(rng)
     params = dict(kind=kind, n_points=n_points, noise=noise, outliers=outliers,
                   density_ratio=density_ratio, normals=normals, floor=floor, cut=cut,
-                  holes=holes, debris=debris, nonmanifold=nonmanifold)
+                  holes=holes, debris=debris, nonmanifold=nonmanifold, levels=tuple(levels))
     v0, f0 = np.asarray(mesh.vertices, float), np.asarray(mesh.faces, np.int64)
     up = np.asarray(up, float) / np.linalg.norm(up)
     area0, fn0 = _face_geometry(v0, f0)
@@ -166,7 +158,12 @@ def simulate_scan(mesh: TriangleMesh, *, kind: str = "points", n_points: int = 3
     lo, hi = v0.min(axis=0), v0.max(axis=0)
     look = _unit(rng)  # the side seen best
 
-    if kind == "points":
+    if kind == "vertices":
+        pts, nrm = vertex_set(v0, f0, levels, look)
+        pts = pts + (sigma * rng.standard_normal(len(pts)))[:, None] * nrm
+        perm = rng.permutation(len(pts))
+        pts, nrm, faces = pts[perm], nrm[perm], None
+    elif kind == "points":
         pts, nrm = _sample_surface(v0, f0, area0, fn0, n_points, density_ratio, look, rng)
         pts = pts + (sigma * rng.standard_normal(len(pts)))[:, None] * nrm
         keep = np.ones(len(pts), bool)
@@ -274,6 +271,40 @@ def simulate_scan(mesh: TriangleMesh, *, kind: str = "points", n_points: int = 3
         nrm = _tilt(nrm, normal_noise, rng)
     colours = np.clip(rng.normal([120, 110, 100], 25, size=(len(pts), 3)), 0, 255).astype(np.uint8)
     return SimulatedScan(pts, None if normals is None else nrm, colours, faces, mesh, params)
+
+
+def vertex_set(vertices, faces, levels, look):
+    """Points of an uneven regular refinement of every triangle and their (face) normals.
+
+    The level of a triangle goes from ``levels[0]`` to ``levels[1]`` with the position of its
+    centroid along ``look`` (the side seen best gets the finest triangles). Points shared by
+    neighbouring triangles (corners, edge points of equal levels) are listed once.
+    """
+    v, f = np.asarray(vertices, float), np.asarray(faces, np.int64)
+    area, fn = _face_geometry(v, f)
+    cent = v[f].mean(axis=1)
+    t = (cent - cent.mean(axis=0)) @ look
+    t = (t - t.min()) / max(float(np.ptp(t)), 1e-300)
+    lo, hi = int(levels[0]), int(levels[1])
+    level = np.rint(lo + t * (hi - lo)).astype(int)
+    pts, nrm = [v], [_vertex_normals(v, f, area, fn)]
+    for lev in range(max(lo, 1), hi + 1):  # one block per level (a few)
+        sel = np.flatnonzero(level == lev)
+        if not len(sel):
+            continue
+        n = 2 ** lev
+        i, j = np.meshgrid(np.arange(n + 1), np.arange(n + 1), indexing="ij")
+        keep = (i + j <= n) & ~(((i == 0) & (j == 0)) | ((i == n) & (j == 0)) | ((i == 0) & (j == n)))
+        bi, bj = i[keep] / n, j[keep] / n
+        a, b, c = v[f[sel, 0]], v[f[sel, 1]], v[f[sel, 2]]
+        p = a[:, None] + bi[None, :, None] * (b - a)[:, None] + bj[None, :, None] * (c - a)[:, None]
+        pts.append(p.reshape(-1, 3))
+        nrm.append(np.repeat(fn[sel], len(bi), axis=0))
+    pts, nrm = np.vstack(pts), np.vstack(nrm)
+    scale = float(np.linalg.norm(np.ptp(v, axis=0)))
+    _, first = np.unique(np.round(pts / (1e-9 * scale)).astype(np.int64), axis=0, return_index=True)
+    first = np.sort(first)
+    return pts[first], nrm[first]
 
 
 def _sample_surface(v, f, area, fn, n, density_ratio, look, rng):

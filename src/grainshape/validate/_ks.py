@@ -55,13 +55,25 @@ def default_descriptors() -> tuple[str, ...]:
     return ks_descriptors()
 
 
-def _sample(values, name: str) -> np.ndarray:
-    """Finite values of a 1-D sample (non-finite entries are dropped: counts show it)."""
+def _sample(values, name: str, source: str = "", column: str = "") -> np.ndarray:
+    """Finite values of a 1-D sample (non-finite entries are dropped: counts show it); ``source``,
+    the file the values come from, is named when there are too few."""
     a = check_array(values, name, ndim=1)
     a = a[np.isfinite(a)]
+    if a.size < 2 and source:
+        raise GrainReadError(source, f"has {a.size} grain(s) with a value of {column}: comparing "
+                                     "two sets of grains needs at least 2 grains in each")
     if a.size < 2:
         raise ParameterError(f"`{name}` needs at least 2 finite values, got {a.size}")
     return a
+
+
+class PropertyTable(dict):
+    """The numeric columns of a property CSV file (:func:`read_property_csv`); ``source``: the file."""
+
+    def __init__(self, columns, source: str = ""):
+        super().__init__(columns)
+        self.source = str(source)
 
 
 @dataclass(frozen=True)
@@ -202,8 +214,8 @@ def ks_table(real: Mapping[str, np.ndarray], other: Mapping[str, np.ndarray], *,
             if name not in table:
                 raise ParameterError(f"`{which}` has no descriptor {name!r} (it has "
                                      f"{sorted(table)})")
-        a = _sample(real[name], f"real[{name!r}]")
-        b = _sample(other[name], f"other[{name!r}]")
+        a = _sample(real[name], f"real[{name!r}]", getattr(real, "source", ""), name)
+        b = _sample(other[name], f"other[{name!r}]", getattr(other, "source", ""), name)
         res = stats.ks_2samp(a, b)
         rows.append(KSRow(name, float(res.statistic), float(res.pvalue), int(a.size), int(b.size),
                           float(np.median(a)), float(np.median(b))))
@@ -253,7 +265,7 @@ def read_property_csv(path: str | os.PathLike) -> dict[str, np.ndarray]:
     if not out or not rows:
         raise GrainReadError(path, "has no numeric column with values (expected one row per grain "
                                    "under a header such as volume,area,...)")
-    return out
+    return PropertyTable(out, path)
 
 
 def _bad_cell(rows, j: int, name: str) -> str:
@@ -289,7 +301,8 @@ def compare_sets(real_table, other_table, *, descriptors: Sequence[str] | None =
     """
     tables = []
     for t in (real_table, other_table):
-        tables.append(read_property_csv(t) if isinstance(t, str | os.PathLike) else dict(t))
+        tables.append(read_property_csv(t) if isinstance(t, str | os.PathLike) else
+                      t if isinstance(t, PropertyTable) else dict(t))
     real, other = tables
     if descriptors is None:
         wanted = default_descriptors()
