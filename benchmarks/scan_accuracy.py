@@ -18,7 +18,11 @@ Usage::
 
 Speed rows: S1, one 30 000-point PLY cloud (0.5 % noise, 1 % stray points, normals) to a measured
 grain (load_scan + descriptors) on one core (BLAS limited to one thread), median of 5 runs;
-S2, a batch of 8 such files with load_grains, --jobs 1 and 2.
+S2, a batch of 8 such files with load_grains, --jobs 1 and 2; S3, a 40 000-point cloud (the issue's
+target: at most 2 s on one core); S4, a 40 000-point cloud of a concave stone (implicit surface).
+The ``concave-*`` scenarios run on the stones that are not star-shaped about their centroid
+(:func:`concave_stones`: 42 of the 132 on 2562 directions), whatever ``--every`` says; their targets
+(issue 21: volume 2 %, area 5 %, sphericity 3 %) are printed beside.
 """
 
 from __future__ import annotations
@@ -62,7 +66,31 @@ SCENARIOS = {
                       nonmanifold=10), {}),
     "mesh-noisy-fit": (dict(kind="mesh", noise=0.005, cut=0.03, holes=20, hole_size=0.0005),
                        dict(surface="fit")),
+    # uneven sampling: vertex sets of unevenly refined stones (level 0: a triangle's 3 corners
+    # only), as a scanner mesh's vertices saved as points; density gradients of 50
+    "vertices-0-3": (dict(kind="vertices", levels=(0, 3), noise=0.0, normals=None), {}),
+    "vertices-1-4": (dict(kind="vertices", levels=(1, 4), noise=0.0, normals=None), {}),
+    "vertices-0-3-noise-0.2": (dict(kind="vertices", levels=(0, 3), noise=0.002, normals=None),
+                               {}),
+    "density-50": (dict(noise=0.005, density_ratio=50.0), {}),
+    # the stones that are not star-shaped about their centroid (CONCAVE_STONES)
+    "concave-noise-0.2": (dict(noise=0.002), {}),
+    "concave-noise-0.5": (dict(noise=0.005, outliers=0.01, normals=None), {}),
+    "concave-vertices-0-3-noise-0.2": (dict(kind="vertices", levels=(0, 3), noise=0.002,
+                                            normals=None), {}),
 }
+
+
+def concave_stones() -> list[int]:
+    """The embedded stones with some direction (of 2562 Fibonacci ones) crossing the surface twice."""
+    from grainshape.datasets import stones
+    from grainshape.geometry import mass_properties
+    from grainshape.radial import cast_radii
+    from grainshape.sphere import fibonacci
+
+    u = np.asarray(getattr(fibonacci(2562), "directions", fibonacci(2562)))
+    return [i for i, m in enumerate(stones())
+            if cast_radii(m, u, origin=mass_properties(m).centroid[0]).non_star_fraction > 0]
 
 
 def _axes_angle(a, b) -> float:
@@ -84,6 +112,8 @@ def _errors(mesh, truth, truth_table) -> dict[str, float]:
 
 
 def run_scenario(name, indices, folder, seed=0):
+    if name.startswith("concave"):
+        indices = concave_stones()
     from grainshape.datasets import stones
     from grainshape.errors import GrainshapeError
     from grainshape.geometry import descriptors
@@ -105,11 +135,13 @@ def run_scenario(name, indices, folder, seed=0):
         times.append(time.perf_counter() - t0)
         surfaces.add(rep.surface)
         rows.append(_errors(mesh, truth, descriptors([truth]).table()))
+        rows[-1]["reason"] = rep.surface_reason
         os.unlink(path)
     return rows, refused, times, surfaces
 
 
 def summarize(name, rows, refused, times, surfaces, n) -> list[str]:
+    n = len(rows) + len(refused)
     cells = [name, f"{len(rows)}/{n}", ",".join(sorted(surfaces))]
     for k, target in TARGETS.items():
         e = np.array([r[k] for r in rows]) if rows else np.array([np.nan])
@@ -128,10 +160,18 @@ def speed_rows(folder) -> list[str]:
     st = stones()
     paths = [write_scan_ply(simulate_scan(st[i], noise=0.005, outliers=0.01, rng=i),
                             Path(folder) / f"speed_{i}.ply") for i in range(8)]
+    big_path = write_scan_ply(simulate_scan(st[8], n_points=40_000, noise=0.005, outliers=0.01,
+                                            rng=8), Path(folder) / "speed_40k.ply")
+    concave_path = write_scan_ply(simulate_scan(st[54], n_points=40_000, noise=0.005, rng=54),
+                                  Path(folder) / "speed_concave.ply")
     out = []
     with blas_threads(1):
         def one():
             mesh, _ = load_scan(paths[0], unit="cm")
+            return descriptors([mesh])
+
+        def big():
+            mesh, _ = load_scan(big_path, unit="cm")
             return descriptors([mesh])
 
         one()  # warm-up: imports, the direction spheres
@@ -140,6 +180,26 @@ def speed_rows(folder) -> list[str]:
             t0 = time.perf_counter()
             one()
             t.append(time.perf_counter() - t0)
+        t40, tc, cpu40 = [], [], []
+        for _ in range(5):
+            t0, c0 = time.perf_counter(), time.process_time()
+            big()
+            t40.append(time.perf_counter() - t0)
+            cpu40.append(time.process_time() - c0)
+        for _ in range(3):
+            t0 = time.perf_counter()
+            mesh, rep = load_scan(concave_path, unit="cm")
+            descriptors([mesh])
+            tc.append(time.perf_counter() - t0)
+        assert rep.surface == "implicit"
+    m40, mc = statistics.median(t40), statistics.median(tc)
+    out.append(f"| S3 | one 40 400-point PLY cloud (0.5 % noise, 1 % stray, normals) -> measured "
+               f"grain, 1 core | {m40:.2f} s (runs {', '.join(f'{x:.2f}' for x in t40)}; cpu "
+               f"{statistics.median(cpu40):.2f} s) | <= 2 s | "
+               f"{'met' if m40 <= 2 else 'NOT met'} |")
+    out.append(f"| S4 | one 40 000-point cloud of a concave stone (stone_054, implicit surface) "
+               f"-> measured grain, 1 core | {mc:.2f} s (runs {', '.join(f'{x:.2f}' for x in tc)}) "
+               "| | |")
     med = statistics.median(t)
     out.append(f"| S1 | one 30 300-point PLY cloud (0.5 % noise, 1 % stray, normals) -> measured "
                f"grain, 1 core | {med:.2f} s (runs {', '.join(f'{x:.2f}' for x in t)}) | < 2 s | "

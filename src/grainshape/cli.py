@@ -177,11 +177,12 @@ def _add_analysis_options(p: argparse.ArgumentParser, d: dict) -> None:
 def _add_scan_options(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("scan options (point clouds, open and multi-part meshes)")
     sd = _D.SCAN
-    _opt(p, g, "--surface", choices=("auto", "star", "fit"), value=sd["surface"],
+    _opt(p, g, "--surface", choices=("auto", "star", "fit", "implicit"), value=sd["surface"],
          help="surface of a point cloud: 'star' = triangulation through the points (exact for "
               "clean vertex sets), 'fit' = robust smooth fit of the radial function (noisy "
-              "scans, holes, missing bottom), 'auto' = star only for clean vertex sets, else fit "
-              "(docs/scans.md)")
+              "scans, holes, missing bottom), 'implicit' = signed distance of the oriented points "
+              "(concave grains), 'auto' = star for clean vertex sets, implicit when the fit leaves "
+              "points off its surface, else fit (docs/scans.md)")
     _opt(p, g, "--max-hole", dest="max_hole", type=float, metavar="F", value=sd["max_hole"],
          help="refuse a mesh whose holes need more than this share of its surface filled")
     _opt(p, g, "--floor", choices=("auto", "remove", "keep"), value=sd["floor"],

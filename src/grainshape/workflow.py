@@ -1106,9 +1106,12 @@ def report(folder: str | os.PathLike, *, output: str | os.PathLike | None = None
     elif dem:
         notes = (*notes, "No DEM view: the original meshes of the real grains are not "
                          "available.")
-    from .scan import scan_report_section
+    from .report import Section, Table
+    from .scan import scan_report_summary
 
-    scans = scan_report_section(folder)
+    summary = scan_report_summary(folder)
+    scans = None if summary is None else Section(summary.title, text=summary.text, tables=[
+        Table(summary.columns, summary.rows, caption=summary.caption)])
     path = Path(output) if output else folder / "report.html"
     report_path = study_report(path, dataset=dataset, model=model, study=study, generator=generator,
                         generated_table=gen_table, generated_meshes=gen_meshes,

@@ -194,3 +194,29 @@ def test_bad_point_row(tmp_path):
     path.write_text("x,y,z\n1,2,3\n4,5,six\n")
     with _raises(path, r"bad point data \(the data start at line 2.*'six'"):
         load_grain(path)
+
+
+@pytest.mark.parametrize("fmt", ["ascii", "binary_little_endian"])
+def test_ply_with_no_vertex_names_the_file_and_warns_nothing(tmp_path, fmt):
+    import warnings
+
+    path = tmp_path / "empty.ply"
+    path.write_bytes(f"ply\nformat {fmt} 1.0\nelement vertex 0\nproperty float x\nproperty float y\n"
+                     "property float z\nend_header\n".encode())
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # numpy's "loadtxt: input contained no data" would raise
+        with _raises(path, "contains no vertices"):
+            load_grain(path)
+
+
+def test_a_property_table_of_one_grain_is_named_with_the_reason(tmp_path):
+    from grainshape.validate import compare_sets
+
+    one, many = tmp_path / "one" / "properties.csv", tmp_path / "many.csv"
+    one.parent.mkdir()
+    one.write_text("name,volume,area\na,1.0,5.0\n")
+    many.write_text("name,volume,area\n" + "".join(f"g{i},{1 + i / 10},{5 + i / 9}\n"
+                                                   for i in range(10)))
+    with _raises(one, r"has 1 grain\(s\) with a value of (area|volume): comparing two sets of "
+                      r"grains needs at least 2 grains in each"):
+        compare_sets(many, one)

@@ -33,8 +33,10 @@ def test_point_cloud_with_every_defect(i, tmp_path):
     assert (rep.kind, rep.surface, rep.normals) == ("points", "fit", "estimated")
     assert rep.floor_points_removed > 0.8 * (len(scan.points) - 30_000 * 0.99)
     assert rep.outliers_removed >= 150 and rep.components_dropped >= 1
-    # the unseen bottom (3 %) and the 15 holes (0.2 % each) are reported as unsupported area
-    assert 0.015 < rep.filled_fraction < 0.08 and rep.largest_hole_fraction > 0.01
+    # the unseen bottom (3 % of the area, more on stone 47 whose flat bottom face goes whole: 8 %
+    # to 11 % of its surface is farther than 1.5 to 3 spacings from any point) and the 15 holes
+    # (0.2 % each) are reported as unsupported area
+    assert 0.015 < rep.filled_fraction < 0.10 and rep.largest_hole_fraction > 0.01
     e = _errors(mesh, truth)
     # the missing bottom (3 % of the area) is extrapolated, not measured: it dominates the error
     # (stone 47, whose bottom is a flat face, loses 2.2 % of its volume; the other defects
@@ -175,12 +177,13 @@ def test_analyze_writes_scan_report_csv(tmp_path, capsys):
     # stones of 10 to 20 (cm) declared in metres: implausible, said in the file and on stderr
     assert all("implausible" in r["warning"] for r in rows) and err.count("implausible") == 4
     # the report's section of the scans
-    from grainshape.scan import scan_report_section
+    from grainshape.scan import scan_report_summary
 
-    section = scan_report_section(out)
-    assert section.title == "Scans" and "4 scans read: 3 point clouds and 1 meshes" in section.text[0]
-    assert [row[0] for row in section.tables[0].rows] == ["a", "b", "c", "d"]
-    assert scan_report_section(tmp_path) is None
+    section = scan_report_summary(out)
+    assert section.title == "Scans" and "4 scans read: 3 point clouds and 1 meshes" in section.text
+    assert [row[0] for row in section.rows] == ["a", "b", "c", "d"]
+    assert all(r["surface_reason"] for r in rows)
+    assert scan_report_summary(tmp_path) is None
 
 
 def test_closed_mesh_with_a_debris_shell_reports_the_dropped_share():

@@ -20,6 +20,8 @@ from ._off import read_off
 from ._ply import read_ply
 from ._points import read_points
 from ._raw import RawGrain, validate_raw
+from ._scan import check_surface, surface_from_scan
+from ._size import UNIT_METRES, plausible_size_warning
 from ._stl import read_stl
 
 __all__ = ["load_grain", "load_scan", "load_grains", "LoadResult", "LoadFailure", "READERS", "EXTENSIONS"]
@@ -141,7 +143,7 @@ def load_grain(path: str | os.PathLike, *, scale: float = 1.0, unit: str = "",
 
     Closed meshes are checked and repaired by :func:`~grainshape.io.check_mesh`; open, holed,
     multi-part and non-manifold meshes are closed first, and point clouds turned into a surface,
-    by :func:`grainshape.scan.surface_from_scan` (see there for the ``surface`` rule).
+    by :func:`grainshape.io.surface_from_scan` (see there for the ``surface`` rule).
     :func:`load_scan` also returns the :class:`~grainshape.scan.ScanReport` of what was done.
 
     Parameters
@@ -193,7 +195,6 @@ def load_scan(path: str | os.PathLike, *, scale: float = 1.0, unit: str = "",
               floor: str = "auto"):
     """:func:`load_grain`, also returning the :class:`~grainshape.scan.ScanReport` of the file."""
     from ..geometry import mass_properties
-    from ..scan import check_surface, plausible_size_warning, surface_from_scan
 
     s = _check_scale(scale)
     if not isinstance(unit, str):
@@ -247,8 +248,6 @@ def _resolve_unit(given: str, stated: str, scale: float) -> tuple[str, str, str]
             return stated, "", ""
         return "", (f"the file header states unit {stated}, which `scale`={scale:g} changes: "
                     "give `unit` for the scaled grain"), ""
-    from ..scan._report import UNIT_METRES
-
     if scale == 1.0:
         if given.strip().lower() == stated.strip().lower():
             return given, "", ""
@@ -384,7 +383,6 @@ def load_grains(inputs: str | os.PathLike | Sequence[str | os.PathLike], *, scal
         raise GrainReadError(", ".join(os.fspath(i) for i in items),
                              f"no grain file found (known extensions: {_known()})")
     from ..parallel import map_grains
-    from ..scan import check_surface
 
     check_surface(surface)
     one = functools.partial(_load_one, scale=scale, unit=unit, surface=surface,

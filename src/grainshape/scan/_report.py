@@ -6,30 +6,10 @@ import csv
 import math
 import os
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
-__all__ = ["write_scan_report_csv", "plausible_size_warning", "scan_report_section", "UNIT_METRES",
-           "PLAUSIBLE_SIZE"]
-
-#: metres per unit, for the size check
-UNIT_METRES = {"m": 1.0, "dm": 0.1, "cm": 0.01, "mm": 1e-3, "um": 1e-6, "µm": 1e-6,
-               "in": 0.0254, "ft": 0.3048}
-#: plausible equivalent diameters of a scanned grain, in metres: a sand grain to a block of rock
-PLAUSIBLE_SIZE = (1e-4, 2.0)
-
-
-def plausible_size_warning(d_eq: float, unit: str) -> str:
-    """A warning when an equivalent diameter ``d_eq`` (in ``unit``) is outside 0.1 mm .. 2 m; else ""."""
-    k = UNIT_METRES.get(unit.strip().lower() if unit else "")
-    if k is None or not math.isfinite(d_eq):
-        return ""
-    size = d_eq * k
-    lo, hi = PLAUSIBLE_SIZE
-    if lo <= size <= hi:
-        return ""
-    return (f"equivalent diameter {d_eq:.4g} {unit} ({size:.3g} m) is implausible for a grain "
-            f"(expected {lo * 1e3:g} mm to {hi:g} m): check --unit and --scale")
-
+__all__ = ["write_scan_report_csv", "scan_report_summary", "ScanSummary"]
 
 def _cell(value):
     if isinstance(value, float):
@@ -40,7 +20,7 @@ def _cell(value):
 def write_scan_report_csv(reports: Sequence, path: str | os.PathLike) -> Path:
     """Write one row per :class:`~grainshape.scan.ScanReport` (atomic)."""
     from .._files import atomic_write
-    from ._scan import ScanReport
+    from ..io._scan import ScanReport
 
     path = Path(path)
     cols = ScanReport.columns()
@@ -53,11 +33,20 @@ def write_scan_report_csv(reports: Sequence, path: str | os.PathLike) -> Path:
     return path
 
 
-def scan_report_section(folder: str | os.PathLike, *, max_rows: int = 40):
-    """The "Scans" section of the HTML report from ``folder/scan_report.csv``, or None without it."""
-    from collections import Counter
+@dataclass(frozen=True)
+class ScanSummary:
+    """What the report shows of ``scan_report.csv``: a paragraph and one table (plain data)."""
 
-    from ..report import Section, Table
+    title: str
+    text: str
+    columns: tuple
+    rows: tuple
+    caption: str
+
+
+def scan_report_summary(folder: str | os.PathLike, *, max_rows: int = 40) -> ScanSummary | None:
+    """The "Scans" summary of ``folder/scan_report.csv`` for the HTML report, or None without it."""
+    from collections import Counter
 
     path = Path(folder) / "scan_report.csv"
     if not path.is_file():
@@ -79,20 +68,21 @@ def scan_report_section(folder: str | os.PathLike, *, max_rows: int = 40):
     text = (f"{len(rows)} scans read: {kinds.get('points', 0)} point clouds and "
             f"{kinds.get('mesh', 0)} meshes. Surfaces: "
             + ", ".join(f"{k} {v}" for k, v in sorted(surfaces.items()))
-            + " (star = triangulation through the points, fit = robust smooth radial fit, mesh = "
-              "closed mesh as read, mesh+fill = holes filled; docs/scans.md)."
+            + " (star = triangulation through the points, fit = robust smooth radial fit, "
+              "implicit = implicit surface of a concave grain's points, mesh = closed mesh as "
+              "read, mesh+fill = holes filled; the reason of each in scan_report.csv; "
+              "docs/scans.md)."
             + (f" {warned} size warnings (see scan_report.csv)." if warned else ""))
     body = rows if len(rows) <= max_rows else rows[:: -(-len(rows) // max_rows)]
-    table = Table(("grain", "kind", "points", "faces", "surface", "outliers", "floor pts",
-                   "holes", "filled %", "largest hole %", "parts dropped", "non-star %",
-                   "warning"),
-                  [(r["name"], r["kind"], int(num(r, "points")), int(num(r, "faces")),
-                    r["surface"], int(num(r, "outliers_removed")),
-                    int(num(r, "floor_points_removed")), int(num(r, "holes_filled")),
-                    100 * num(r, "filled_fraction"), 100 * num(r, "largest_hole_fraction"),
-                    int(num(r, "components_dropped")), 100 * num(r, "non_star_fraction"),
-                    r.get("warning", "")) for r in body],
-                  caption="What each scan was and what was done to it (scan_report.csv"
-                          + (f", every {-(-len(rows) // max_rows)}th row" if len(rows) > max_rows
-                             else "") + ")")
-    return Section("Scans", text=text, tables=[table])
+    columns = ("grain", "kind", "points", "faces", "surface", "outliers", "floor pts", "holes",
+               "filled %", "largest hole %", "parts dropped", "non-star %", "warning")
+    table = tuple((r["name"], r["kind"], int(num(r, "points")), int(num(r, "faces")),
+                   r["surface"], int(num(r, "outliers_removed")),
+                   int(num(r, "floor_points_removed")), int(num(r, "holes_filled")),
+                   100 * num(r, "filled_fraction"), 100 * num(r, "largest_hole_fraction"),
+                   int(num(r, "components_dropped")), 100 * num(r, "non_star_fraction"),
+                   r.get("warning", "")) for r in body)
+    caption = ("What each scan was and what was done to it (scan_report.csv"
+               + (f", every {-(-len(rows) // max_rows)}th row" if len(rows) > max_rows else "")
+               + ")")
+    return ScanSummary("Scans", text, columns, table, caption)

@@ -240,7 +240,7 @@ def simulate_scan(mesh: TriangleMesh, *, kind: str = "points", n_points: int = 3
             for _ in range(debris):
                 centre = v0.mean(axis=0) + _unit(rng) * rng.uniform(0.65, 0.9) * np.linalg.norm(hi - lo)
                 r = np.sqrt(debris_size * total / (4 * np.pi))
-                from ._fit import geodesic_sphere
+                from ..io._fit import geodesic_sphere
 
                 ico_v, ico_f = geodesic_sphere(1)[:2]
                 dv = centre + r * ico_v * rng.uniform(0.6, 1.4, size=3)

@@ -35,12 +35,14 @@ import numpy as np
 
 from .. import _defaults
 from ..errors import MeshQualityError
-from ..io._check import check_orientable, flip_faces, flip_parity
+from ._check import check_orientable, flip_faces, flip_parity
 
-__all__ = ["MeshRepair", "close_mesh", "SMALL_HOLE", "DEFAULT_MAX_FILLED"]
+__all__ = ["MeshRepair", "close_mesh", "vertex_cloud", "SMALL_HOLE", "DEFAULT_MAX_FILLED"]
 
 #: loops of at most this many edges are filled by a fan from their centroid
 SMALL_HOLE = 12
+#: a mesh re-surfaced as a point cloud gets its vertices topped up to this many points
+MESH_SAMPLES = 30_000
 #: default largest share of the closed surface that may be filled. Measured on 33 stones with a
 #: missing bottom, re-surfaced (docs/scans.md): 4.6 % filled, 91 % of them within 1 % of the
 #: volume; 8.9 % filled, median error 1.3 %, max 3.9 %; 13 % filled, median 2.4 %, max 7.5 %.
@@ -205,9 +207,8 @@ def _resurface(v, f, v_all, free, rng):
     """Place the ``free`` patch vertices on the radial surface fitted to the measured mesh."""
     from ..errors import StarShapeError
     from ._fit import _locate, fit_radial_surface
-    from ._scan import _vertex_cloud
 
-    pts, nrm = _vertex_cloud(v, f, rng)
+    pts, nrm = vertex_cloud(v, f, rng)
     try:
         fit = fit_radial_surface(pts, normals=nrm)
     except StarShapeError:
@@ -231,7 +232,7 @@ def close_mesh(vertices, faces, *, where: str = "<mesh>",
                max_filled: float = DEFAULT_MAX_FILLED,
                rng: int | np.random.Generator | None = 0) -> MeshRepair:
     """Close a scanned mesh (see the module docstring); raises MeshQualityError with the figures."""
-    from ..io._check import _clean_faces, _drop_unused, _merge_vertices
+    from ._check import _clean_faces, _drop_unused, _merge_vertices
 
     rng = np.random.default_rng(rng)
     v = np.asarray(vertices, dtype=np.float64)
@@ -318,3 +319,31 @@ def close_mesh(vertices, faces, *, where: str = "<mesh>",
                    f"{100 * largest:.1f}%), more than the limit of {100 * max_filled:g}% "
                    "(--max-hole)")
     return MeshRepair(v, f, holes, filled, largest, n_comp - 1, float(dropped), nm_edges, removed)
+
+
+def vertex_cloud(v, f, rng):
+    """Vertices used by faces with area-weighted normals, topped up with samples of the triangles."""
+    cross = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
+    n = np.zeros_like(v)
+    for k in range(3):
+        np.add.at(n, f[:, k], cross)
+    used = np.zeros(len(v), bool)
+    used[f.ravel()] = True
+    ln = np.linalg.norm(n, axis=1)
+    ok = used & (ln > 0)
+    pts, nrm = v[ok], n[ok] / ln[ok, None]
+    if len(pts) < MESH_SAMPLES:
+        sp, sn = _sample_faces(v, f, MESH_SAMPLES - len(pts), rng)
+        pts, nrm = np.vstack([pts, sp]), np.vstack([nrm, sn])
+    return pts, nrm
+
+
+def _sample_faces(v, f, n, rng):
+    a, b, c = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
+    cross = np.cross(b - a, c - a)
+    area = np.linalg.norm(cross, axis=1)
+    face = rng.choice(len(f), size=n, p=area / area.sum())
+    r1, r2 = rng.random(n), rng.random(n)
+    s = np.sqrt(r1)
+    p = (1 - s)[:, None] * a[face] + (s * (1 - r2))[:, None] * b[face] + (s * r2)[:, None] * c[face]
+    return p, cross[face] / area[face, None]

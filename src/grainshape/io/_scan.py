@@ -36,7 +36,10 @@ import numpy as np
 
 from ..errors import MeshQualityError, ParameterError, StarShapeError
 from ..mesh import TriangleMesh
+from ._check import check_mesh, volume_centroid
 from ._gaps import unsupported_area
+from ._pointcloud import surface_from_points
+from ._repair import DEFAULT_MAX_FILLED, close_mesh, vertex_cloud
 
 __all__ = ["ScanReport", "surface_from_scan", "SURFACES", "STAR_ROUGHNESS", "check_surface"]
 
@@ -54,9 +57,12 @@ STAR_ROUGHNESS = 0.02
 #: auto rule: the star mesh is tried only when the fit's noise estimate is below this share of the
 #: cloud's diagonal (clean points; at 0.2 % noise of d_eq the estimate is 0.17 % of the diagonal)
 STAR_NOISE = 1e-3
+#: auto rule: ... or when the points' robust height above their neighbours' planes is below
+#: this share of the diagonal (the vertices of a mesh, however unevenly spread: 0.03 % where
+#: neighbours span edges; 0.2 % noise of d_eq gives about 0.1 % of the diagonal)
+STAR_EXACT = 5e-4
 #: auto rule: ... and when the cleaning removed at most this share of the points
 STAR_REMOVED = 1e-3
-_MESH_SAMPLES = 30_000
 _FLAT = 1e-3  # smallest / largest principal extent below which a cloud is flat
 
 
@@ -87,7 +93,7 @@ class ScanReport:
     filled_fraction, largest_hole_fraction : float
         Filled area (all holes, the largest one) as a share of the closed surface; for a fitted
         point cloud, the share of the fitted surface that no point supports
-        (:func:`~grainshape.scan.unsupported_area`).
+        (:func:`grainshape.io._gaps.unsupported_area`: relative to the local point spacing).
     components_dropped : int
     dropped_fraction : float
         Share of the area (meshes) or of the points (clouds) in the dropped components.
@@ -154,7 +160,6 @@ def _area(v, f):
 
 
 def _from_points(points, normals, *, surface, floor, max_filled, name, source, unit, where, rng):
-    from ..io._pointcloud import surface_from_points
     from ._clean import clean_points
 
     n_in = len(points)
@@ -238,17 +243,15 @@ def _radial_fit(cl, surface, where):
 
 def _clean_vertex_set(cl, fit, removed, n_in, surface, name, source, unit):
     """The star mesh through the points when ``auto`` takes them for a clean vertex set, else None."""
-    from ..io._pointcloud import surface_from_points
-
     size = float(np.linalg.norm(np.ptp(cl.points, axis=0)))
     if not (surface == "auto" and removed <= STAR_REMOVED * n_in and (
-            fit is None or fit.residual_scale < STAR_NOISE * size or cl.noise < STAR_NOISE * size)):
+            fit is None or fit.residual_scale < STAR_NOISE * size or cl.noise < STAR_EXACT * size)):
         return None
     try:
         star = surface_from_points(cl.points, name=name, source=source, unit=unit)
     except StarShapeError:
         return None
-    exact = cl.noise < STAR_NOISE * size  # the points lie on their neighbours' planes
+    exact = cl.noise < STAR_EXACT * size  # the points lie on their neighbours' planes
     if fit is not None and not exact and _area(star.vertices, star.faces) > (
             1 + STAR_ROUGHNESS) * _area(fit.vertices, fit.faces):
         return None
@@ -265,7 +268,6 @@ def _check_unseen(filled, largest, max_filled, what, where):
 
 def _implicit(cl, grain, spacing8, fit, base, reason, *, max_filled, name, source, unit, where):
     """The implicit surface of the grain's points (concave grains), checked and reported."""
-    from ..io._check import check_mesh, volume_centroid
     from ._implicit import implicit_surface
 
     noise = fit.residual_scale if fit is not None else 0.0
@@ -297,7 +299,6 @@ def _implicit(cl, grain, spacing8, fit, base, reason, *, max_filled, name, sourc
 
 def _check_centroid_inside(mesh, where):
     """StarShapeError when the volume centroid lies outside the solid (a ring, a hook)."""
-    from ..io._check import volume_centroid
 
     v, f = mesh.vertices, mesh.faces
     _, c = volume_centroid(v, f)
@@ -314,23 +315,10 @@ def _check_centroid_inside(mesh, where):
                                     "its radial function is not defined")
 
 
-def _sample(v, f, n, rng):
-    a, b, c = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
-    cross = np.cross(b - a, c - a)
-    area = np.linalg.norm(cross, axis=1)
-    face = rng.choice(len(f), size=n, p=area / area.sum())
-    r1, r2 = rng.random(n), rng.random(n)
-    s = np.sqrt(r1)
-    p = (1 - s)[:, None] * a[face] + (s * (1 - r2))[:, None] * b[face] + (s * r2)[:, None] * c[face]
-    return p, cross[face] / area[face, None]
-
-
 _COMPONENTS = re.compile(r"kept the largest of (\d+) components .*?; ([0-9.e+-]+)% of the total")
 
 
 def _from_mesh(vertices, faces, *, surface, max_filled, name, source, unit, where, rng):
-    from ..io._check import check_mesh
-    from ._repair import close_mesh
 
     base = dict(name=name, source=source, kind="mesh", points=len(vertices), faces=len(faces))
     mesh = TriangleMesh(vertices, faces, name=name, unit=unit, source=source)
@@ -370,28 +358,11 @@ def _from_mesh(vertices, faces, *, surface, max_filled, name, source, unit, wher
     if surface == "star":
         pts, nrm = v, None
     else:
-        pts, nrm = _vertex_cloud(v, f, rng)
+        pts, nrm = vertex_cloud(v, f, rng)
     out, rep = _from_points(pts, nrm, surface=surface, floor="keep", max_filled=max_filled,
                             name=name, source=source, unit=unit, where=where, rng=rng)
     return out, rep.with_(kind="mesh", points=len(vertices), faces=len(faces),
                           surface=f"mesh+{rep.surface}", normals="")
-
-
-def _vertex_cloud(v, f, rng):
-    """Vertices used by faces with area-weighted normals, topped up with samples of the triangles."""
-    cross = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
-    n = np.zeros_like(v)
-    for k in range(3):
-        np.add.at(n, f[:, k], cross)
-    used = np.zeros(len(v), bool)
-    used[f.ravel()] = True
-    ln = np.linalg.norm(n, axis=1)
-    ok = used & (ln > 0)
-    pts, nrm = v[ok], n[ok] / ln[ok, None]
-    if len(pts) < _MESH_SAMPLES:
-        sp, sn = _sample(v, f, _MESH_SAMPLES - len(pts), rng)
-        pts, nrm = np.vstack([pts, sp]), np.vstack([nrm, sn])
-    return pts, nrm
 
 
 def surface_from_scan(vertices, faces=None, normals=None, *, surface: str = "auto",
@@ -420,8 +391,6 @@ def surface_from_scan(vertices, faces=None, normals=None, *, surface: str = "aut
     -------
     (TriangleMesh, ScanReport)
     """
-    from ._repair import DEFAULT_MAX_FILLED
-
     check_surface(surface)
     if floor not in ("auto", "remove", "keep"):
         raise ParameterError(f"`floor` must be 'auto', 'remove' or 'keep', got {floor!r}")

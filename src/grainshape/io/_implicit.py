@@ -17,7 +17,7 @@ the other sheets. :func:`implicit_surface` makes no such assumption:
 3. **zero set**: ``f`` is evaluated on the grid nodes near the points (a band a few cells wider than
    the sparsest spacing), the other nodes are inside or outside as the connected region of the
    grid they belong to (a region touching the grid's border is outside; another takes the sign of
-   the band nodes around it), and :func:`~grainshape.scan._marching.marching_tetrahedra` extracts
+   the band nodes around it), and :func:`~grainshape.io._marching.marching_tetrahedra` extracts
    the closed surface ``f = 0``. The grid step is the median point spacing, at most 1/48 and at
    least 1/200 of the cloud's largest extent.
 
@@ -97,7 +97,8 @@ def surface_points(points: np.ndarray, seeds: np.ndarray | None = None, *, k: in
     return on, mean8
 
 
-def orient_normals(points: np.ndarray, normals: np.ndarray, *, k: int = _ORIENT_K):
+def orient_normals(points: np.ndarray, normals: np.ndarray, *, k: int = _ORIENT_K,
+                   neighbours: np.ndarray | None = None):
     """Normals with one consistent outward sign (spanning-tree propagation); also how many were flipped."""
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import (
@@ -110,7 +111,8 @@ def orient_normals(points: np.ndarray, normals: np.ndarray, *, k: int = _ORIENT_
     n = len(points)
     nrm = normals / np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-300)
     k = min(k, n - 1)
-    _, nb = cKDTree(points).query(points, k=k + 1)
+    nb = neighbours if neighbours is not None else cKDTree(points).query(points, k=k + 1)[1]
+    nb = nb[:, :k + 1]
     i = np.repeat(np.arange(n), k)
     j = nb[:, 1:].ravel()
     w = 1.0 - np.abs(np.einsum("ij,ij->i", nrm[i], nrm[j])) + 1e-6
@@ -179,20 +181,22 @@ def implicit_surface(points, normals, spacing, *, noise: float = 0.0, where: str
     from scipy import ndimage
     from scipy.spatial import cKDTree
 
-    from ._clean import estimate_normals
     from ._marching import marching_tetrahedra
 
     pts = np.asarray(points, dtype=np.float64)
     # the sign from the smooth principal-component normals (sharp edges between exact facet
     # normals would mislead the propagation), the direction from the file's when it has them
-    pca, flipped = orient_normals(pts, estimate_normals(pts))
+    tree = cKDTree(pts)
+    _, nb = tree.query(pts, k=min(17, len(pts)))
+    q = pts[nb] - pts[nb].mean(axis=1, keepdims=True)
+    pca = np.linalg.eigh(np.einsum("nki,nkj->nij", q, q))[1][:, :, 0]
+    pca, flipped = orient_normals(pts, pca, neighbours=nb)
     if normals is None:
         nrm = pca
     else:
         nrm = np.asarray(normals, dtype=np.float64)
         nrm = nrm / np.maximum(np.linalg.norm(nrm, axis=1, keepdims=True), 1e-300)
         nrm = np.where((np.einsum("ij,ij->i", nrm, pca) < 0)[:, None], -nrm, nrm)
-    tree = cKDTree(pts)
     spacing = np.asarray(spacing, dtype=np.float64)
     width = np.maximum(_WIDTH * spacing, _NOISE_WIDTH * noise)
     lo, hi = pts.min(axis=0), pts.max(axis=0)

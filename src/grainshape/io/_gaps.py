@@ -7,7 +7,7 @@ neighbour) of its 6 nearest points, and 1 % of the cloud's diagonal. The spacing
 one, so that a scan whose density varies 50 times, or the vertices of a scanner mesh whose large
 flat triangles carry few of them, shows no gap where it is merely sparse: in a sparse region the
 points around a place are sparse too. The unsupported patches are then grown over the
-neighbouring triangles still farther than ``GROW_FACTOR`` (0.6) times that spacing from any
+neighbouring triangles still farther than ``GROW_FACTOR`` (1) times that spacing from any
 point (the rim of a hole, which the first test leaves out), and measured as shares of the
 surface's area: all of them and the largest connected one.
 """
@@ -23,7 +23,7 @@ GAP_FACTOR = 2.0
 #: ... and beyond this share of the cloud's diagonal
 GAP_FLOOR = 0.01
 #: unsupported patches grow over the triangles beyond this many local spacings
-GROW_FACTOR = 0.6
+GROW_FACTOR = 1.0
 _NEAR = 6
 
 
