@@ -52,6 +52,9 @@ OFF_LIMIT = 0.01
 #: (the fit fills a concavity, it does not halve a grain; a hole wider than the band lets the
 #: outside into the implicit surface's inside)
 IMPLICIT_VOLUME = (0.7, 1.1)
+#: ... and only for clouds of at least this many points (a coarse vertex set of a few hundred
+#: points is too sparse for the implicit distance: the fit, or the star mesh, describes it better)
+IMPLICIT_MIN_POINTS = 2000
 #: auto rule: the star mesh is kept when its area is at most this much above the fitted one's
 STAR_ROUGHNESS = 0.02
 #: auto rule: the star mesh is tried only when the fit's noise estimate is below this share of the
@@ -185,13 +188,14 @@ def _from_points(points, normals, *, surface, floor, max_filled, name, source, u
             "a clean vertex set: the star triangulation through the points"), **{**base, "normals": ""})
     off = 0.0 if fit is None else float(fit.off.mean())
     grain = None
-    if surface != "fit" and (fit is None or surface == "implicit" or off > OFF_LIMIT):
+    few = fit is not None and surface == "auto" and len(cl.points) < IMPLICIT_MIN_POINTS
+    if surface != "fit" and not few and (fit is None or surface == "implicit" or off > OFF_LIMIT):
         # the share off the fit among the points of the grain's surface (stray points aside)
         from ._implicit import surface_points
 
         grain, spacing8 = surface_points(cl.points, None if fit is None else fit.inlier & ~fit.off)
         off = 0.0 if fit is None else float((fit.off & grain).sum() / max(grain.sum(), 1))
-    if surface != "fit" and (fit is None or surface == "implicit" or off > OFF_LIMIT):
+    if surface != "fit" and not few and (fit is None or surface == "implicit" or off > OFF_LIMIT):
         if surface == "implicit":
             reason = "asked for (surface='implicit')"
         elif fit is None:
@@ -222,7 +226,10 @@ def _from_points(points, normals, *, surface, floor, max_filled, name, source, u
     mesh = TriangleMesh(fit.vertices, fit.faces, name=name, unit=unit, source=source,
                         notes=(note,))
     reason = failed or (f"the points lie on one radial surface ({100 * off:.2f}% off it, at "
-                        f"most {100 * OFF_LIMIT:g}%)")
+                        f"most {100 * OFF_LIMIT:g}%)" if not few or off <= OFF_LIMIT else
+                        f"{100 * off:.1f}% of the points lie off the radial fit, but "
+                        f"{len(cl.points)} points are too few for the implicit surface (at least "
+                        f"{IMPLICIT_MIN_POINTS})")
     return mesh, ScanReport(surface="fit", surface_reason=reason,
                             outliers_removed=cl.stray_points + rejected, **base)
 
