@@ -28,8 +28,8 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("radial",),
     ("pod",),
     ("generate",),
-    ("validate",),
     ("export",),
+    ("validate",),
     ("specimen",),
     ("mechanics",),
     ("plot", "report", "figures"),
@@ -41,21 +41,10 @@ LAYERS: tuple[tuple[str, ...], ...] = (
 #: is being removed in its own area; the list must shrink to empty, and an entry whose import
 #: is gone fails the test (so that the list cannot go stale).
 KNOWN_UPWARD: frozenset[tuple[str, str]] = frozenset({
-    # io and scan import each other (io: readers; scan: surface reconstruction of point clouds,
-    # the size check): io/ and scan/
-    ("io._load", "scan"),
-    # the scan report builds report sections: scan/
-    ("scan._report", "report"),
-    # the DEM check of a validation reduces vertices with the exporter: validate/_dem.py
-    ("validate._dem", "export"),
 })
 
 #: Module-level import cycles still known inside a subpackage (sets of modules).
 KNOWN_MODULE_CYCLES: frozenset[frozenset[str]] = frozenset({
-    # the production fit imports the test-scan simulator (subdivide_mesh): scan/
-    frozenset({"scan._fit", "scan._simulate"}),
-    # repair and scan call each other: scan/
-    frozenset({"scan._repair", "scan._scan"}),
 })
 
 

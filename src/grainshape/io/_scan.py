@@ -36,19 +36,36 @@ import numpy as np
 
 from ..errors import MeshQualityError, ParameterError, StarShapeError
 from ..mesh import TriangleMesh
+from ._check import check_mesh, volume_centroid
+from ._gaps import unsupported_area
+from ._pointcloud import surface_from_points
+from ._repair import DEFAULT_MAX_FILLED, close_mesh, vertex_cloud
 
 __all__ = ["ScanReport", "surface_from_scan", "SURFACES", "STAR_ROUGHNESS", "check_surface"]
 
 #: the surface reconstructions that ``surface=`` (``--surface``) accepts
-SURFACES = ("auto", "star", "fit")
+SURFACES = ("auto", "star", "fit", "implicit")
+#: auto rule: the implicit surface replaces the radial fit when the fit leaves more than this
+#: share of the points off its surface (a concave grain; docs/scans.md)
+OFF_LIMIT = 0.01
+#: the implicit surface is taken only when its volume is within these shares of the radial fit's
+#: (the fit fills a concavity, it does not halve a grain; a hole wider than the band lets the
+#: outside into the implicit surface's inside)
+IMPLICIT_VOLUME = (0.7, 1.1)
+#: ... and only for clouds of at least this many points (a coarse vertex set of a few hundred
+#: points is too sparse for the implicit distance: the fit, or the star mesh, describes it better)
+IMPLICIT_MIN_POINTS = 2000
 #: auto rule: the star mesh is kept when its area is at most this much above the fitted one's
 STAR_ROUGHNESS = 0.02
 #: auto rule: the star mesh is tried only when the fit's noise estimate is below this share of the
 #: cloud's diagonal (clean points; at 0.2 % noise of d_eq the estimate is 0.17 % of the diagonal)
 STAR_NOISE = 1e-3
+#: auto rule: ... or when the points' robust height above their neighbours' planes is below
+#: this share of the diagonal (the vertices of a mesh, however unevenly spread: 0.03 % where
+#: neighbours span edges; 0.2 % noise of d_eq gives about 0.1 % of the diagonal)
+STAR_EXACT = 5e-4
 #: auto rule: ... and when the cleaning removed at most this share of the points
 STAR_REMOVED = 1e-3
-_MESH_SAMPLES = 30_000
 _FLAT = 1e-3  # smallest / largest principal extent below which a cloud is flat
 
 
@@ -65,7 +82,11 @@ class ScanReport:
         Points (vertices) and faces in the file.
     surface : str
         The reconstruction used: "star", "fit", "mesh" (closed mesh as read), "mesh+fill" (holes
-        filled), "mesh+fit" (re-surfaced by the fit).
+        filled), "mesh+fit" (re-surfaced by the fit), "implicit" (the implicit surface of a
+        concave grain's points), "mesh+implicit".
+    surface_reason : str
+        Why that surface: e.g. "3.2% of the points lie off the radial fit (more than 1%): the
+        grain is not star-shaped about its centroid".
     normals : str
         "file", "estimated" or "" (meshes).
     outliers_removed : int
@@ -75,7 +96,7 @@ class ScanReport:
     filled_fraction, largest_hole_fraction : float
         Filled area (all holes, the largest one) as a share of the closed surface; for a fitted
         point cloud, the share of the fitted surface that no point supports
-        (:func:`~grainshape.scan.unsupported_area`).
+        (:func:`grainshape.io._gaps.unsupported_area`: relative to the local point spacing).
     components_dropped : int
     dropped_fraction : float
         Share of the area (meshes) or of the points (clouds) in the dropped components.
@@ -94,6 +115,7 @@ class ScanReport:
     points: int
     faces: int
     surface: str
+    surface_reason: str = ""
     normals: str = ""
     outliers_removed: int = 0
     floor_points_removed: int = 0
@@ -141,16 +163,15 @@ def _area(v, f):
 
 
 def _from_points(points, normals, *, surface, floor, max_filled, name, source, unit, where, rng):
-    from ..io._pointcloud import surface_from_points
     from ._clean import clean_points
-    from ._fit import fit_radial_surface, unsupported_area
 
     n_in = len(points)
     _check_not_flat(points, where)
     base = dict(name=name, source=source, kind="points", points=n_in, faces=0)
     if surface == "star":  # the star triangulation through all the points, as read
         star = surface_from_points(points, name=name, source=source, unit=unit)
-        return star, ScanReport(surface="star", **base)
+        return star, ScanReport(surface="star", surface_reason="asked for (surface='star')",
+                                **base)
     cl = clean_points(points, normals, floor=floor, rng=rng)
     if len(cl.points) < 4:
         raise MeshQualityError(where, f"only {len(cl.points)} of {n_in} points are left after "
@@ -160,30 +181,41 @@ def _from_points(points, normals, *, surface, floor, max_filled, name, source, u
     base.update(normals=cl.normals_source, floor_points_removed=cl.floor_points,
                 debris_points_removed=cl.debris_points, components_dropped=cl.debris_groups,
                 dropped_fraction=cl.debris_points / n_in)
-    try:
-        fit = fit_radial_surface(cl.points, normals=cl.normals, where=where)
-    except StarShapeError:
-        if surface == "fit" or removed > STAR_REMOVED * n_in:
-            raise
-        fit = None
-    size = float(np.linalg.norm(np.ptp(cl.points, axis=0)))
-    if surface == "auto" and removed <= STAR_REMOVED * n_in and (
-            fit is None or fit.residual_scale < STAR_NOISE * size):
+    fit, refusal = _radial_fit(cl, surface, where)
+    star = _clean_vertex_set(cl, fit, removed, n_in, surface, name, source, unit)
+    if star is not None:
+        return star, ScanReport(surface="star", surface_reason=(
+            "a clean vertex set: the star triangulation through the points"), **{**base, "normals": ""})
+    off = 0.0 if fit is None else float(fit.off.mean())
+    grain = None
+    few = fit is not None and surface == "auto" and len(cl.points) < IMPLICIT_MIN_POINTS
+    if surface != "fit" and not few and (fit is None or surface == "implicit" or off > OFF_LIMIT):
+        # the share off the fit among the points of the grain's surface (stray points aside)
+        from ._implicit import surface_points
+
+        grain, spacing8 = surface_points(cl.points, None if fit is None else fit.inlier & ~fit.off)
+        off = 0.0 if fit is None else float((fit.off & grain).sum() / max(grain.sum(), 1))
+    if surface != "fit" and not few and (fit is None or surface == "implicit" or off > OFF_LIMIT):
+        if surface == "implicit":
+            reason = "asked for (surface='implicit')"
+        elif fit is None:
+            reason = f"the radial fit describes no surface through the points ({refusal})"
+        else:
+            reason = (f"{100 * off:.1f}% of the points lie off the radial fit (more than "
+                      f"{100 * OFF_LIMIT:g}%): the grain is not star-shaped about its centroid")
         try:
-            star = surface_from_points(cl.points, name=name, source=source, unit=unit)
-        except StarShapeError:
-            if fit is None:
+            return _implicit(cl, grain, spacing8, fit, base, reason, max_filled=max_filled,
+                             name=name, source=source, unit=unit, where=where)
+        except (MeshQualityError, StarShapeError) as exc:
+            if fit is None or surface == "implicit":
                 raise
-            star = None
-        if star is not None and (fit is None or _area(star.vertices, star.faces) <= (
-                1 + STAR_ROUGHNESS) * _area(fit.vertices, fit.faces)):
-            return star, ScanReport(surface="star", **{**base, "normals": ""})
-    filled, largest = unsupported_area(fit, cl.points)
-    if filled > max_filled:
-        raise MeshQualityError(
-            where, f"has no points over {100 * filled:.1f}% of its fitted surface (the largest "
-                   f"gap {100 * largest:.1f}%), more than the limit of {100 * max_filled:g}% "
-                   "(--max-hole)")
+            failed = (f"{reason}, but the implicit surface failed ({exc.problem}): the radial "
+                      "fit is kept")
+    else:
+        failed = ""
+    filled, largest = unsupported_area(fit.vertices, fit.faces, cl.points,
+                                       cl.spacing)
+    _check_unseen(filled, largest, max_filled, "fitted", where)
     base.update(filled_fraction=filled, largest_hole_fraction=largest)
     rejected = int((~fit.inlier).sum())
     u = f" {unit}" if unit else ""
@@ -193,26 +225,107 @@ def _from_points(points, normals, *, surface, floor, max_filled, name, source, u
             f"points removed, {rejected} rejected by the robust weights)")
     mesh = TriangleMesh(fit.vertices, fit.faces, name=name, unit=unit, source=source,
                         notes=(note,))
-    return mesh, ScanReport(surface="fit", outliers_removed=cl.stray_points + rejected, **base)
+    reason = failed or (f"the points lie on one radial surface ({100 * off:.2f}% off it, at "
+                        f"most {100 * OFF_LIMIT:g}%)" if not few or off <= OFF_LIMIT else
+                        f"{100 * off:.1f}% of the points lie off the radial fit, but "
+                        f"{len(cl.points)} points are too few for the implicit surface (at least "
+                        f"{IMPLICIT_MIN_POINTS})")
+    return mesh, ScanReport(surface="fit", surface_reason=reason,
+                            outliers_removed=cl.stray_points + rejected, **base)
 
 
-def _sample(v, f, n, rng):
-    a, b, c = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
-    cross = np.cross(b - a, c - a)
-    area = np.linalg.norm(cross, axis=1)
-    face = rng.choice(len(f), size=n, p=area / area.sum())
-    r1, r2 = rng.random(n), rng.random(n)
-    s = np.sqrt(r1)
-    p = (1 - s)[:, None] * a[face] + (s * (1 - r2))[:, None] * b[face] + (s * r2)[:, None] * c[face]
-    return p, cross[face] / area[face, None]
+def _radial_fit(cl, surface, where):
+    """The radial fit of the cleaned points, or (None, why) when it describes no surface."""
+    from ._fit import fit_radial_surface
+
+    if surface == "implicit":
+        return None, ""
+    try:
+        return fit_radial_surface(cl.points, normals=cl.normals, where=where), ""
+    except StarShapeError as exc:
+        if surface == "fit":
+            raise
+        return None, exc.problem if hasattr(exc, "problem") else str(exc)
+
+
+def _clean_vertex_set(cl, fit, removed, n_in, surface, name, source, unit):
+    """The star mesh through the points when ``auto`` takes them for a clean vertex set, else None."""
+    size = float(np.linalg.norm(np.ptp(cl.points, axis=0)))
+    if not (surface == "auto" and removed <= STAR_REMOVED * n_in and (
+            fit is None or fit.residual_scale < STAR_NOISE * size or cl.noise < STAR_EXACT * size)):
+        return None
+    try:
+        star = surface_from_points(cl.points, name=name, source=source, unit=unit)
+    except StarShapeError:
+        return None
+    exact = cl.noise < STAR_EXACT * size  # the points lie on their neighbours' planes
+    if fit is not None and not exact and _area(star.vertices, star.faces) > (
+            1 + STAR_ROUGHNESS) * _area(fit.vertices, fit.faces):
+        return None
+    return star
+
+
+def _check_unseen(filled, largest, max_filled, what, where):
+    if filled > max_filled:
+        raise MeshQualityError(
+            where, f"has no points over {100 * filled:.1f}% of its {what} surface (the largest "
+                   f"gap {100 * largest:.1f}%), more than the limit of {100 * max_filled:g}% "
+                   "(--max-hole)")
+
+
+def _implicit(cl, grain, spacing8, fit, base, reason, *, max_filled, name, source, unit, where):
+    """The implicit surface of the grain's points (concave grains), checked and reported."""
+    from ._implicit import implicit_surface
+
+    noise = fit.residual_scale if fit is not None else 0.0
+    pts = cl.points[grain]
+    imp = implicit_surface(pts, cl.normals[grain] if cl.normals_source == "file" else None,
+                           spacing8[grain], noise=noise, where=where)
+    n_off = int((~grain).sum())
+    u = f" {unit}" if unit else ""
+    note = (f"implicit surface of {len(pts)} of {base['points']} points (signed distance of the "
+            f"oriented points, grid step {imp.step:.3g}{u}; {cl.floor_points} floor, "
+            f"{cl.stray_points} stray, {cl.debris_points} debris and {n_off} off-surface points "
+            f"removed): {reason}")
+    mesh = check_mesh(TriangleMesh(imp.vertices, imp.faces, name=name, unit=unit, source=source,
+                                   notes=(note,)))
+    _check_centroid_inside(mesh, where)
+    if fit is not None:
+        ratio = volume_centroid(mesh.vertices, mesh.faces)[0] / volume_centroid(
+            fit.vertices, fit.faces)[0]
+        if not IMPLICIT_VOLUME[0] <= ratio <= IMPLICIT_VOLUME[1]:
+            raise MeshQualityError(where, f"the implicit surface holds {100 * ratio:.0f}% of the "
+                                          "radial fit's volume (a gap in the points let the "
+                                          "outside in)")
+    filled, largest = unsupported_area(mesh.vertices, mesh.faces, pts, cl.spacing[grain])
+    _check_unseen(filled, largest, max_filled, "implicit", where)
+    base = {**base, "filled_fraction": filled, "largest_hole_fraction": largest}
+    return mesh, ScanReport(surface="implicit", surface_reason=reason,
+                            outliers_removed=cl.stray_points + n_off, **base)
+
+
+def _check_centroid_inside(mesh, where):
+    """StarShapeError when the volume centroid lies outside the solid (a ring, a hook)."""
+
+    v, f = mesh.vertices, mesh.faces
+    _, c = volume_centroid(v, f)
+    a, b, cc = v[f[:, 0]] - c, v[f[:, 1]] - c, v[f[:, 2]] - c
+    la, lb, lc = (np.linalg.norm(x, axis=1) for x in (a, b, cc))
+    det = np.einsum("ij,ij->i", a, np.cross(b, cc))
+    den = (la * lb * lc + np.einsum("ij,ij->i", a, b) * lc + np.einsum("ij,ij->i", b, cc) * la
+           + np.einsum("ij,ij->i", cc, a) * lb)
+    winding = float(np.sum(2.0 * np.arctan2(det, den)) / (4.0 * np.pi))
+    if winding < 0.5:
+        raise StarShapeError(where, "the volume centroid of the reconstructed surface lies "
+                                    "outside the grain (a ring or hook-shaped grain): the points "
+                                    "do not describe a grain star-shaped about its centroid, and "
+                                    "its radial function is not defined")
 
 
 _COMPONENTS = re.compile(r"kept the largest of (\d+) components .*?; ([0-9.e+-]+)% of the total")
 
 
 def _from_mesh(vertices, faces, *, surface, max_filled, name, source, unit, where, rng):
-    from ..io._check import check_mesh
-    from ._repair import close_mesh
 
     base = dict(name=name, source=source, kind="mesh", points=len(vertices), faces=len(faces))
     mesh = TriangleMesh(vertices, faces, name=name, unit=unit, source=source)
@@ -226,7 +339,7 @@ def _from_mesh(vertices, faces, *, surface, max_filled, name, source, unit, wher
             comp = next((_COMPONENTS.search(n) for n in out.notes if _COMPONENTS.search(n)), None)
             extra = {} if comp is None else dict(components_dropped=int(comp.group(1)) - 1,
                                                  dropped_fraction=float(comp.group(2)) / 100)
-            return out, ScanReport(surface="mesh", **base, **extra)
+            return out, ScanReport(surface="mesh", surface_reason="a closed mesh", **base, **extra)
         rep = close_mesh(vertices, faces, where=where, max_filled=max_filled, rng=rng)
         kept = (f"kept the largest of {rep.components_dropped + 1} components "
                 f"({100 * rep.dropped_fraction:.2g}% of the area dropped), "
@@ -237,7 +350,9 @@ def _from_mesh(vertices, faces, *, surface, max_filled, name, source, unit, wher
                 "edges repaired")
         out = check_mesh(TriangleMesh(rep.vertices, rep.faces, name=name, unit=unit,
                                       source=source, notes=(note,)))
-        return out, ScanReport(surface="mesh+fill", holes_filled=rep.holes_filled,
+        return out, ScanReport(surface="mesh+fill", surface_reason=(
+                                   "an open or multi-part mesh: holes filled"),
+                               holes_filled=rep.holes_filled,
                                filled_fraction=rep.filled_fraction,
                                largest_hole_fraction=rep.largest_hole_fraction,
                                components_dropped=rep.components_dropped,
@@ -250,28 +365,11 @@ def _from_mesh(vertices, faces, *, surface, max_filled, name, source, unit, wher
     if surface == "star":
         pts, nrm = v, None
     else:
-        pts, nrm = _vertex_cloud(v, f, rng)
+        pts, nrm = vertex_cloud(v, f, rng)
     out, rep = _from_points(pts, nrm, surface=surface, floor="keep", max_filled=max_filled,
                             name=name, source=source, unit=unit, where=where, rng=rng)
     return out, rep.with_(kind="mesh", points=len(vertices), faces=len(faces),
                           surface=f"mesh+{rep.surface}", normals="")
-
-
-def _vertex_cloud(v, f, rng):
-    """Vertices used by faces with area-weighted normals, topped up with samples of the triangles."""
-    cross = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
-    n = np.zeros_like(v)
-    for k in range(3):
-        np.add.at(n, f[:, k], cross)
-    used = np.zeros(len(v), bool)
-    used[f.ravel()] = True
-    ln = np.linalg.norm(n, axis=1)
-    ok = used & (ln > 0)
-    pts, nrm = v[ok], n[ok] / ln[ok, None]
-    if len(pts) < _MESH_SAMPLES:
-        sp, sn = _sample(v, f, _MESH_SAMPLES - len(pts), rng)
-        pts, nrm = np.vstack([pts, sp]), np.vstack([nrm, sn])
-    return pts, nrm
 
 
 def surface_from_scan(vertices, faces=None, normals=None, *, surface: str = "auto",
@@ -300,8 +398,6 @@ def surface_from_scan(vertices, faces=None, normals=None, *, surface: str = "aut
     -------
     (TriangleMesh, ScanReport)
     """
-    from ._repair import DEFAULT_MAX_FILLED
-
     check_surface(surface)
     if floor not in ("auto", "remove", "keep"):
         raise ParameterError(f"`floor` must be 'auto', 'remove' or 'keep', got {floor!r}")
