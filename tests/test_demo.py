@@ -49,7 +49,7 @@ def test_demo_writes_every_table_figure_and_the_report(tmp_path, capsys):
     assert report["sizes"] == [300]
     for path in out.rglob("*.json"):          # every JSON file is strict JSON (no NaN, Infinity)
         json.loads(path.read_text(), parse_constant=_no_constant)
-    assert report["settings"]["generator_options"]["calibrate"] == ["convexity", "sphericity"]
+    assert report["settings"]["generator_options"]["calibrate"] == list(CALIBRATED_OPTIONS["calibrate"])
     assert report["heldout"]["oracle_vs_test_exact"]["rows"]
     html = (out / "report.html").read_text()
     assert "candidates kept by the descriptor calibration of convexity and sphericity" in html
