@@ -28,15 +28,8 @@ from ._grading import (
     unit_to_mm,
 )
 from ._indices import FLAKINESS_SIEVES_MM, ZINGG_CLASSES, shape_indices
-from ._specimen import (
-    SHAPE_MODES,
-    Specimen,
-    draw_originals,
-    draw_specimen,
-    original_grains,
-    relative_classes,
-    relative_size,
-)
+from ._originals import draw_originals, original_grains
+from ._specimen import SHAPE_MODES, Specimen, draw_specimen, relative_classes, relative_size
 
 __all__ = [
     "sieve_size",
