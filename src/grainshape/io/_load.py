@@ -225,7 +225,8 @@ def load_scan(path: str | os.PathLike, *, scale: float = 1.0, unit: str = "",
         mesh = mesh.with_(notes=mesh.notes + notes)
     mesh = check_mesh(mesh)
     d_eq = (6.0 * float(mass_properties(mesh).volume[0]) / math.pi) ** (1.0 / 3.0)
-    warning = "; ".join(w for w in (unit_warning, plausible_size_warning(d_eq, unit)) if w)
+    warning = "; ".join(w for w in (report.warning, unit_warning,
+                                     plausible_size_warning(d_eq, unit)) if w)
     if warning:
         report = report.with_(warning=warning)
     return mesh, report

@@ -37,12 +37,16 @@ from .. import _defaults
 from ..errors import MeshQualityError
 from ._check import check_orientable, flip_faces, flip_parity
 
-__all__ = ["MeshRepair", "close_mesh", "vertex_cloud", "SMALL_HOLE", "DEFAULT_MAX_FILLED"]
+__all__ = ["MeshRepair", "close_mesh", "vertex_cloud", "SMALL_HOLE", "DEFAULT_MAX_FILLED",
+           "check_repaired_volume", "MIN_MEASURED_SPHERICITY"]
 
 #: loops of at most this many edges are filled by a fan from their centroid
 SMALL_HOLE = 12
 #: a mesh re-surfaced as a point cloud gets its vertices topped up to this many points
 MESH_SAMPLES = 30_000
+#: a repaired mesh is refused when its sphericity against the measured area is below this
+#: (:func:`check_repaired_volume`)
+MIN_MEASURED_SPHERICITY = 0.25
 #: default largest share of the closed surface that may be filled. Measured on 33 stones with a
 #: missing bottom, re-surfaced (docs/scans.md): 4.6 % filled, 91 % of them within 1 % of the
 #: volume; 8.9 % filled, median error 1.3 %, max 3.9 %; 13 % filled, median 2.4 %, max 7.5 %.
@@ -228,6 +232,29 @@ def _resurface(v, f, v_all, free, rng):
     return out
 
 
+def check_repaired_volume(v, f, measured_area, filled, where):
+    """MeshQualityError when a repaired grain's volume is implausible against its measured part.
+
+    The sphericity against the measured area ``A_m``, ``pi^(1/3) (6 V)^(2/3) / A_m``, is at least
+    the grain's own sphericity (``A_m`` is part of the whole area), and a real grain's is above
+    0.45 (a 10:1 plate: 0.47). A patch that folds the measured part flat (a grain missing its
+    lower half, closed by a sheet through it) keeps a few per cent of the volume and falls below
+    ``MIN_MEASURED_SPHERICITY``, whatever ``max_filled`` allows.
+    """
+    from ._check import volume_centroid
+
+    vol = float(volume_centroid(v, f)[0])
+    psi = np.pi ** (1 / 3) * (6 * max(vol, 0.0)) ** (2 / 3) / max(measured_area, 1e-300)
+    if psi < MIN_MEASURED_SPHERICITY:
+        implied = measured_area ** 1.5 / (6 * np.sqrt(np.pi))  # the ball of area A_m
+        raise MeshQualityError(
+            where, f"the repaired grain is implausible: its volume {vol:.4g} is "
+                   f"{100 * vol / implied:.2g}% of the {implied:.4g} its measured surface implies "
+                   f"(sphericity {psi:.2f} against the measured area, below "
+                   f"{MIN_MEASURED_SPHERICITY:g}), with {100 * filled:.0f}% of its surface "
+                   "filled: too much of the grain is missing to close it")
+
+
 def close_mesh(vertices, faces, *, where: str = "<mesh>",
                max_filled: float = DEFAULT_MAX_FILLED,
                rng: int | np.random.Generator | None = 0) -> MeshRepair:
@@ -318,6 +345,8 @@ def close_mesh(vertices, faces, *, where: str = "<mesh>",
             where, f"has holes over {100 * filled:.1f}% of its surface ({holes} holes, the largest "
                    f"{100 * largest:.1f}%), more than the limit of {100 * max_filled:g}% "
                    "(--max-hole)")
+    if holes:
+        check_repaired_volume(v, f, kept_area, filled, where)
     return MeshRepair(v, f, holes, filled, largest, n_comp - 1, float(dropped), nm_edges, removed)
 
 

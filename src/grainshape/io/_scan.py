@@ -55,6 +55,8 @@ IMPLICIT_VOLUME = (0.7, 1.1)
 #: ... and only for clouds of at least this many points (a coarse vertex set of a few hundred
 #: points is too sparse for the implicit distance: the fit, or the star mesh, describes it better)
 IMPLICIT_MIN_POINTS = 2000
+#: dropping more than this share of a cloud's points as debris is a warning
+DEBRIS_WARN = 0.1
 #: auto rule: the star mesh is kept when its area is at most this much above the fitted one's
 STAR_ROUGHNESS = 0.02
 #: auto rule: the star mesh is tried only when the fit's noise estimate is below this share of the
@@ -162,7 +164,22 @@ def _area(v, f):
                                       axis=1).sum())
 
 
-def _from_points(points, normals, *, surface, floor, max_filled, name, source, unit, where, rng):
+def _from_points(points, normals, **kw):
+    """The surface of a point cloud and its report; the report's warning (printed by the
+    commands at any verbosity, and in scan_report.csv) when the debris dropped is a large share,
+    as a mesh's "kept the largest of" note."""
+    mesh, rep = _surface_of_points(points, normals, **kw)
+    if rep.dropped_fraction > DEBRIS_WARN:
+        warn = (f"kept the largest of {rep.components_dropped + 1} groups of points: "
+                f"{rep.debris_points_removed} of {rep.points} points "
+                f"({100 * rep.dropped_fraction:.1f}%, more than {100 * DEBRIS_WARN:g}%) dropped "
+                "as debris (two grains in one scan? scan them one at a time)")
+        rep = rep.with_(warning="; ".join(w for w in (rep.warning, warn) if w))
+    return mesh, rep
+
+
+def _surface_of_points(points, normals, *, surface, floor, max_filled, name, source, unit, where,
+                       rng):
     from ._clean import clean_points
 
     n_in = len(points)
