@@ -8,8 +8,9 @@
    one: at least 5 % of the points, the other points (the grain) at least 95 % on one side of it,
    and its inliers spread over a larger area than the grain's shadow on it (2-D convex hulls,
    ratio > 1.5). A flat face of the grain is never wider than the grain's own shadow, so a
-   facet is not mistaken for a floor. ``floor="remove"`` insists (the plane is removed whenever it
-   holds 5 % of the points), ``floor="keep"`` skips the step;
+   facet is not mistaken for a floor. ``floor="remove"`` insists (the grain need not lie on one
+   side: the plane is removed whenever it holds 5 % of the points and is wider than the grain's
+   shadow, so that a grain without a floor loses nothing), ``floor="keep"`` skips the step;
 2. **stray points**, judged against the **local** point spacing, so that a scan whose density
    varies 50 times (a scanner mesh's vertices: large flat triangles carry few of them) keeps its
    sparse regions: ``s_i``, the distance of point ``i`` to its 3rd nearest neighbour, is
@@ -37,7 +38,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["CleanedPoints", "clean_points", "estimate_normals"]
+__all__ = ["CleanedPoints", "clean_points", "estimate_normals", "FloorPlane", "floor_plane"]
 
 _FLOOR_TOL = 0.01
 _FLOOR_TRIALS = 256
@@ -85,9 +86,34 @@ def _hull_area(xy):
         return 0.0
 
 
-def _find_floor(pts, mode, rng):
-    """Mask of the points to drop as floor (and beyond it), or None."""
+@dataclass(frozen=True)
+class FloorPlane:
+    """The plane holding most points of a cloud (:func:`floor_plane`), oriented towards the rest."""
+
+    inliers: np.ndarray  # (N,) bool: within the tolerance of the plane
+    height: np.ndarray   # (N,) signed distance to the plane, positive on the side of most points
+    share: float         # share of the points on the plane
+    above: float         # share of the other points on its positive side
+    spread: float        # the plane's points' 2-D hull area over the shadow of the points above
+
+    @property
+    def is_floor(self) -> bool:
+        """A floor or turntable: a large flat patch beyond the grain's footprint, with the grain
+        on one side of it."""
+        return self.share >= _FLOOR_MIN and self.above >= _FLOOR_SIDE and self.is_wide
+
+    @property
+    def is_wide(self) -> bool:
+        """Holds 5 % of the points, spread wider than the grain's shadow on it (a flat face of
+        the grain never is)."""
+        return self.share >= _FLOOR_MIN and self.spread >= _FLOOR_SPREAD
+
+
+def floor_plane(pts, rng) -> FloorPlane | None:
+    """RANSAC and least-squares plane holding most points (module docstring), or None."""
     n = len(pts)
+    if n < 50:
+        return None
     diag = float(np.linalg.norm(np.ptp(pts, axis=0)))
     tol = _FLOOR_TOL * diag
     sub = pts if n <= 5_000 else pts[rng.choice(n, 5_000, replace=False)]
@@ -106,22 +132,26 @@ def _find_floor(pts, mode, rng):
     nrm = np.linalg.svd(q - c, full_matrices=False)[2][2]
     h = (pts - c) @ nrm
     inl = np.abs(h) < tol
-    if inl.mean() < _FLOOR_MIN:
-        return None
     rest = h[~inl]
     if not len(rest):
-        return None
-    above = (rest > 0).mean()
+        return FloorPlane(inl, h, float(inl.mean()), 0.0, 0.0)
+    above = float((rest > 0).mean())
     if above < 0.5:
         nrm, h, rest, above = -nrm, -h, -rest, 1 - above
-    if mode == "auto":
-        if above < _FLOOR_SIDE:
-            return None
-        e1 = np.linalg.svd(np.eye(3) - np.outer(nrm, nrm))[0][:, :2]
-        spread = _hull_area(pts[inl] @ e1) / max(_hull_area(pts[~inl][rest > 0] @ e1), 1e-300)
-        if spread < _FLOOR_SPREAD:
-            return None
-    return inl | (h < 0)
+    e1 = np.linalg.svd(np.eye(3) - np.outer(nrm, nrm))[0][:, :2]
+    spread = _hull_area(pts[inl] @ e1) / max(_hull_area(pts[~inl][rest > 0] @ e1), 1e-300)
+    return FloorPlane(inl, h, float(inl.mean()), above, float(spread))
+
+
+def _find_floor(pts, mode, rng):
+    """Mask of the points to drop as floor (and beyond it), or None. ``"auto"`` takes the plane
+    when it is a floor (:attr:`FloorPlane.is_floor`); ``"remove"`` also when other points lie
+    beyond it (a scan of the table's underside, a clamp), but still only a plane wider than the
+    grain's shadow: a grain without a floor keeps its flat faces."""
+    plane = floor_plane(pts, rng)
+    if plane is None or not (plane.is_floor if mode == "auto" else plane.is_wide):
+        return None
+    return plane.inliers | (plane.height < 0)
 
 
 def estimate_normals(points: np.ndarray, *, k: int = _NORMAL_K) -> np.ndarray:
@@ -151,7 +181,7 @@ def clean_points(points, normals=None, *, floor: str = "auto",
     nrm = None if normals is None else np.asarray(normals, dtype=np.float64)
     keep = np.ones(len(pts), bool)
     n_floor = 0
-    if floor != "keep" and len(pts) >= 50:
+    if floor != "keep":
         drop = _find_floor(pts, floor, rng)
         if drop is not None:
             n_floor = int(drop.sum())

@@ -151,12 +151,27 @@ def check_surface(surface) -> str:
     return surface
 
 
-def _check_not_flat(pts, where):
+def _check_not_flat(pts, where, cloud=None, floor="auto"):
+    """MeshQualityError when the points ``pts`` (of the whole ``cloud``) are flat; with
+    ``floor="keep"``, when a floor plane of the cloud is what makes them flat, the error says so."""
     c = pts - pts.mean(axis=0)
     s = np.linalg.svd(c, compute_uv=False)
-    if s[0] <= 0 or s[2] / s[0] < _FLAT:
-        raise MeshQualityError(where, f"the points are flat (thickness {s[2] / max(s[0], 1e-300):.2g} "
-                                      "of their length): a flat cloud is not a grain")
+    if s[0] > 0 and s[2] / s[0] >= _FLAT:
+        return
+    if floor == "keep":
+        from ._clean import floor_plane
+
+        cloud = pts if cloud is None else cloud
+        plane = floor_plane(cloud, np.random.default_rng(0))
+        if plane is not None and plane.share >= 0.5 and (~plane.inliers).sum() >= 4:
+            raise MeshQualityError(
+                where, f"{100 * plane.share:.0f}% of the points lie on one plane, a floor or "
+                       "turntable kept by --floor keep: it dominates the cloud (the grain's "
+                       f"{int((~plane.inliers).sum())} points off it are "
+                       f"{'dropped as debris' if cloud is not pts else 'a sliver of it'}), so "
+                       "what is left is that plane, not a grain; use --floor remove (or auto)")
+    raise MeshQualityError(where, f"the points are flat (thickness {s[2] / max(s[0], 1e-300):.2g} "
+                                  "of their length): a flat cloud is not a grain")
 
 
 def _area(v, f):
@@ -183,7 +198,7 @@ def _surface_of_points(points, normals, *, surface, floor, max_filled, name, sou
     from ._clean import clean_points
 
     n_in = len(points)
-    _check_not_flat(points, where)
+    _check_not_flat(points, where, floor=floor)
     base = dict(name=name, source=source, kind="points", points=n_in, faces=0)
     if surface == "star":  # the star triangulation through all the points, as read
         star = surface_from_points(points, name=name, source=source, unit=unit)
@@ -193,7 +208,7 @@ def _surface_of_points(points, normals, *, surface, floor, max_filled, name, sou
     if len(cl.points) < 4:
         raise MeshQualityError(where, f"only {len(cl.points)} of {n_in} points are left after "
                                       "removing the floor, stray points and debris")
-    _check_not_flat(cl.points, where)
+    _check_not_flat(cl.points, where, points, floor)
     removed = cl.floor_points + cl.stray_points + cl.debris_points
     base.update(normals=cl.normals_source, floor_points_removed=cl.floor_points,
                 debris_points_removed=cl.debris_points, components_dropped=cl.debris_groups,
@@ -222,7 +237,7 @@ def _surface_of_points(points, normals, *, surface, floor, max_filled, name, sou
                       f"{100 * OFF_LIMIT:g}%): the grain is not star-shaped about its centroid")
         try:
             return _implicit(cl, grain, spacing8, fit, base, reason, max_filled=max_filled,
-                             name=name, source=source, unit=unit, where=where)
+                             name=name, source=source, unit=unit, where=where, floor=floor)
         except (MeshQualityError, StarShapeError) as exc:
             if fit is None or surface == "implicit":
                 raise
@@ -232,7 +247,7 @@ def _surface_of_points(points, normals, *, surface, floor, max_filled, name, sou
         failed = ""
     filled, largest = unsupported_area(fit.vertices, fit.faces, cl.points,
                                        cl.spacing)
-    _check_unseen(filled, largest, max_filled, "fitted", where)
+    _check_unseen(filled, largest, max_filled, "fitted", where, cl, floor)
     base.update(filled_fraction=filled, largest_hole_fraction=largest)
     rejected = int((~fit.inlier).sum())
     u = f" {unit}" if unit else ""
@@ -282,15 +297,23 @@ def _clean_vertex_set(cl, fit, removed, n_in, surface, name, source, unit):
     return star
 
 
-def _check_unseen(filled, largest, max_filled, what, where):
+def _check_unseen(filled, largest, max_filled, what, where, cl=None, floor="auto"):
     if filled > max_filled:
+        cut = ""
+        if cl is not None and cl.floor_points:
+            n = cl.floor_points + cl.stray_points + cl.debris_points + len(cl.points)
+            cut = (f", after {cl.floor_points} of {n} points "
+                   f"({100 * cl.floor_points / n:.1f}%) were cut as a floor (--floor {floor}) "
+                   "with everything beyond it (if the grain does not stand on a floor, try "
+                   "--floor keep)")
         raise MeshQualityError(
             where, f"has no points over {100 * filled:.1f}% of its {what} surface (the largest "
                    f"gap {100 * largest:.1f}%), more than the limit of {100 * max_filled:g}% "
-                   "(--max-hole)")
+                   f"(--max-hole){cut}")
 
 
-def _implicit(cl, grain, spacing8, fit, base, reason, *, max_filled, name, source, unit, where):
+def _implicit(cl, grain, spacing8, fit, base, reason, *, max_filled, name, source, unit, where,
+              floor="auto"):
     """The implicit surface of the grain's points (concave grains), checked and reported."""
     from ._implicit import implicit_surface
 
@@ -315,7 +338,7 @@ def _implicit(cl, grain, spacing8, fit, base, reason, *, max_filled, name, sourc
                                           "radial fit's volume (a gap in the points let the "
                                           "outside in)")
     filled, largest = unsupported_area(mesh.vertices, mesh.faces, pts, cl.spacing[grain])
-    _check_unseen(filled, largest, max_filled, "implicit", where)
+    _check_unseen(filled, largest, max_filled, "implicit", where, cl, floor)
     base = {**base, "filled_fraction": filled, "largest_hole_fraction": largest}
     return mesh, ScanReport(surface="implicit", surface_reason=reason,
                             outliers_removed=cl.stray_points + n_off, **base)
