@@ -22,7 +22,13 @@ from ._fit import RadialFit, fit_radial_surface
 from ._implicit import ImplicitSurface, implicit_surface
 from ._load import EXTENSIONS, LoadFailure, LoadResult, load_grain, load_grains, load_scan
 from ._pointcloud import surface_from_points
-from ._repair import DEFAULT_MAX_FILLED, MeshRepair, close_mesh
+from ._repair import (
+    DEFAULT_MAX_FILLED,
+    MIN_MEASURED_SPHERICITY,
+    MeshRepair,
+    check_repaired_volume,
+    close_mesh,
+)
 from ._scan import STAR_ROUGHNESS, SURFACES, ScanReport, check_surface, surface_from_scan
 from ._size import plausible_size_warning
 
@@ -31,4 +37,5 @@ __all__ = ["load_grain", "load_scan", "load_grains", "LoadResult", "LoadFailure"
            "ScanReport", "SURFACES", "STAR_ROUGHNESS", "check_surface", "clean_points",
            "CleanedPoints", "estimate_normals", "fit_radial_surface", "RadialFit",
            "implicit_surface", "ImplicitSurface", "close_mesh", "MeshRepair",
-           "DEFAULT_MAX_FILLED", "plausible_size_warning"]
+           "DEFAULT_MAX_FILLED", "plausible_size_warning", "check_repaired_volume",
+           "MIN_MEASURED_SPHERICITY"]
