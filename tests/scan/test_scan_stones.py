@@ -115,8 +115,15 @@ def test_bad_scans_are_refused_naming_the_file(tmp_path):
                        r"\d\d\.\d% of its fitted surface \(the largest gap \d\d\.\d%\), more "
                        r"than the limit of 10%"):
         load_grain(bottomless)
-    # the limit is the user's: with --max-hole 0.7 the half stone is closed (and says so)
-    assert any("holes filled" in n for n in load_grain(half, max_hole=0.7).notes)
+    # the limit is the user's: with --max-hole 0.7 a half stone is closed (and says so) ...
+    half0 = write_scan_ply(simulate_scan(stones()[0], kind="mesh", noise=0.0, cut=0.5, rng=0),
+                           tmp_path / "half0.ply")
+    assert any("holes filled" in n for n in load_grain(half0, max_hole=0.7).notes)
+    # ... unless closing it is implausible: stone 2's measured half folds into a sheet of 3 % of
+    # the stone's volume, refused whatever the limit
+    with pytest.raises(MeshQualityError, match=re.escape(str(half)) + r": the repaired grain is "
+                       r"implausible: its volume .* measured surface implies"):
+        load_grain(half, max_hole=0.7)
 
 
 def test_a_batch_goes_on_past_bad_scans_and_parallel_equals_serial(tmp_path):
