@@ -52,7 +52,9 @@ def test_demo_writes_every_table_figure_and_the_report(tmp_path, capsys):
     assert report["settings"]["generator_options"]["calibrate"] == list(CALIBRATED_OPTIONS["calibrate"])
     assert report["heldout"]["oracle_vs_test_exact"]["rows"]
     html = (out / "report.html").read_text()
-    assert "candidates kept by the descriptor calibration of convexity and sphericity" in html
+    names = CALIBRATED_OPTIONS["calibrate"]
+    assert ("candidates kept by the descriptor calibration of "
+            f"{', '.join(names[:-1])} and {names[-1]} on the analysed" in html)
     assert "Every option: copula=gaussian" in html
     assert html.count("<img") >= len(FIGURES)
     assert "report-status" in html and "http://" not in html.replace("http://www.w3.org", "")

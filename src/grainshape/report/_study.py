@@ -63,9 +63,11 @@ def generator_text(settings: Mapping) -> str:
         extra.append(f"{int(modes)} modes")
     names = settings.get("calibrate")
     if names:
-        extra.append("candidates kept by the descriptor calibration of "
-                     f"{' and '.join(names)} on the analysed grains' exact descriptors "
-                     "(a density ratio, docs/generator.md)")
+        listed = (f"{', '.join(names[:-1])} and {names[-1]}" if len(names) > 1
+                  else str(names[0]))
+        extra.append(f"candidates kept by the descriptor calibration of {listed} on the "
+                     "analysed grains' exact descriptors (docs/generator.md, \"Descriptor "
+                     "calibration\")")
     tail = f" ({'; '.join(extra)})" if extra else ""
     from ..generate._presets import options_text
 
