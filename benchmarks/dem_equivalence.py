@@ -22,6 +22,7 @@ interrupted study resumes where it stopped::
     .venv/bin/python benchmarks/dem_equivalence.py --cache dem_study --table-only
 
 ``--quick``: one seed per set, 60 grains, settle and repose in LIGGGHTS only (minutes).
+``--part K/N``: N processes side by side on one cache, each running its share.
 """
 
 from __future__ import annotations
@@ -38,10 +39,14 @@ import numpy as np
 
 SETS = ("real", "default", "paper", "spheres", "ellipsoids")
 GRADING = "sieve_mm,passing_percent\n31.5,0\n40,30\n50,70\n63,100\n"
-#: (test, engine) pairs of the study, in the order they run.
-RUNS = (("repose", "liggghts"), ("settle", "liggghts"), ("settle", "lmgc90"), ("shear", "lmgc90"))
+#: (test, engine) pairs of the study, in the order they run on each specimen. The repose test
+#: also measures the porosity and coordination of the column it deposits in the cylinder.
+#: LMGC90 at 300 grains takes hours per run on this machine (docs/dem.md section 11): add
+#: ``--runs repose:liggghts,settle:lmgc90,shear:lmgc90`` to include it.
+RUNS = (("repose", "liggghts"),)
 #: The measures of the table per test.
-MEASURES = {"settle": ("porosity", "coordination"), "repose": ("angle_of_repose",),
+MEASURES = {"settle": ("porosity", "coordination"),
+            "repose": ("angle_of_repose", "porosity", "coordination"),
             "shear": ("peak_friction_angle", "residual_friction_angle")}
 
 
@@ -216,8 +221,8 @@ def figures(data: dict, cache: Path) -> list:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cache", type=Path, required=True, help="folder of the cached runs")
-    ap.add_argument("--mass", type=float, default=40.0,
-                    help="specimen mass, kg (40 kg of the 31.5/63 curve: ~300 grains)")
+    ap.add_argument("--mass", type=float, default=42.0,
+                    help="specimen mass, kg (42 kg of the 31.5/63 curve: 300 to 320 grains)")
     ap.add_argument("--seeds-main", type=int, default=5, help="seeds of real and default")
     ap.add_argument("--seeds-other", type=int, default=3, help="seeds of paper and controls")
     ap.add_argument("--runs", default=",".join(f"{t}:{e}" for t, e in RUNS),
@@ -225,6 +230,10 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true",
                     help="one seed, 60 grains' mass (4 kg), repose and settle in LIGGGHTS")
     ap.add_argument("--table-only", action="store_true", help="only print the table")
+    ap.add_argument("--sets", default=",".join(SETS),
+                    help="the sets to run, in this order (the table shows every set cached)")
+    ap.add_argument("--part", default="0/1", help="K/N: run the K-th of N shares of the "
+                    "specimens (N processes side by side, one cache)")
     args = ap.parse_args(argv)
     cache = args.cache
     (cache / "runs").mkdir(parents=True, exist_ok=True)
@@ -247,14 +256,24 @@ def main(argv=None) -> int:
         if not (analysis / "model.npz").is_file():
             commands.write_analysis(commands.analyze(grains, compare=False), analysis)
         start = time.time()
-        # run-major, then seed-major: every set gets its first seeds of the first (cheapest)
-        # test before any set gets more, so an interrupted study has a table of every set
-        for test, engine in runs:
-            for seed in range(max(seeds.values())):
-                for name in SETS:
-                    if seed >= seeds[name]:
-                        continue
-                    spec = make_specimen(cache, name, seed, args.mass, analysis, grains)
+        part, parts = (int(x) for x in args.part.split("/"))
+        # seed-major, then set, then test: every set gets its first seed before any set gets
+        # more (an interrupted study has a table of every set), and the tests of one specimen
+        # run one after the other (its clumps are built once)
+        order = [x for x in args.sets.split(",") if x]
+        unknown = sorted(set(order) - set(SETS))
+        if unknown:
+            ap.error(f"--sets: unknown set(s) {', '.join(unknown)} (known: {', '.join(SETS)})")
+        k = -1
+        for seed in range(max(seeds.values())):
+            for name in order:
+                if seed >= seeds[name]:
+                    continue
+                k += 1
+                if k % parts != part:
+                    continue
+                spec = make_specimen(cache, name, seed, args.mass, analysis, grains)
+                for test, engine in runs:
                     run_one(cache, spec, test, engine, seed, params)
                     print(f"{time.time() - start:7.0f} s  {test} {engine} {name} seed {seed}",
                           flush=True)

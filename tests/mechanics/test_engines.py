@@ -63,18 +63,23 @@ def test_real_stones_pile_steeper_than_spheres(specimens, tmp_path):
                    for x in rows)
         params = {p["name"]: p for p in _rows(out / "parameters.csv")}
         for key in ("friction", "restitution", "young", "dt_fraction", "box_width", "d_max",
-                    "n_grains", "ke_stop", "plate_friction"):
+                    "n_grains", "ke_stop", "plate_friction", "lift_speed"):
             assert params[key]["reason"] and params[key]["unit"]
         assert params["clump_error"]["reason"].startswith("given")
         for f in ("liggghts/in.mechanics", "liggghts/log.liggghts", "liggghts/templates.in",
-                  "mechanics.png", "state.json"):
+                  "liggghts/cylinder.stl", "mechanics.png", "state.json"):
             assert (out / f).is_file()
         # every grain is on the heap or the plate, above the floor, and it fell
         s = np.array(r.state["final_spheres"])
         assert np.all(s[:, 2] - s[:, 3] > -0.05 * s[:, 3])
         assert len(r.state["final_positions"]) == 50
         angles[name] = r.value("angle_of_repose")
-    # measured 7.0 and 1.8 degrees (the runs are deterministic: LIGGGHTS' seeds fix them)
+        # the column in the cylinder before the lift: a granular packing
+        assert 0.25 < r.value("porosity") < 0.6 and 2.0 < r.value("coordination") < 10.0
+        # the cylinder rose past the column: no grain is left standing in its footprint
+        # higher than the column was
+        assert r.state["lift_distance"] > r.value("heap_height")
+    # measured 13.6 and 0.8 degrees (the runs are deterministic: LIGGGHTS' seeds fix them)
     assert angles["real"] > angles["spheres"] + 3.0, angles
 
 

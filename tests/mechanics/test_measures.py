@@ -71,3 +71,33 @@ def test_mechanics_error_names_everything_and_pickles():
     assert str(e) == "lmgc90 settle test of /data/spec: the grains were not at rest"
     back = pickle.loads(pickle.dumps(e))
     assert str(back) == str(e) and back.engine == "lmgc90" and back.test == "settle"
+
+
+def test_porosity_in_the_round_column_of_a_half_filled_cylinder():
+    # the cylinder inscribed in [0, 1]^2 (radius 0.5), inset 0.1: radius 0.4 about (0.5, 0.5);
+    # solid where x < 0.5 (half of it, by symmetry), and solid everywhere outside radius 0.4,
+    # which the round region must not count
+    positions = np.array([[0.5, 0.5, 0.5]] * 3)
+
+    def inside(p):
+        off = np.hypot(p[:, 0] - 0.5, p[:, 1] - 0.5) > 0.4
+        return (p[:, 0] < 0.5) | off
+
+    por, err, _, _ = central_porosity(inside, [0, 0, 0], [1, 1, 5], positions, 0.1,
+                                      n_points=100_000, round_=True)
+    assert por == pytest.approx(0.5, abs=4 * err)
+    square, _, _, _ = central_porosity(inside, [0, 0, 0], [1, 1, 5], positions, 0.1,
+                                       n_points=100_000)
+    # the inset square [0.1, 0.9]^2 holds corners outside radius 0.4: solid there, so less
+    # porous than the round region (closed form: 0.5 * pi 0.4^2 / 0.8^2)
+    assert square == pytest.approx(0.5 * math.pi * 0.16 / 0.64, abs=0.01)
+
+
+def test_round_coordination_leaves_out_the_corners():
+    # grain 2 sits in a corner of the box: inside the inset square, outside the inset circle
+    p = np.array([[0.5, 0.5, 0.5], [0.5, 0.55, 0.6], [0.12, 0.12, 0.5]])
+    contacts = [[0, 1], [0, 2], [1, 2]]
+    z, n = central_coordination(contacts, [0, 0, 0], [1, 1, 2], p, 0.1, round_=True)
+    assert n == 2 and z == pytest.approx(2.0)
+    z, n = central_coordination(contacts, [0, 0, 0], [1, 1, 2], p, 0.1)
+    assert n == 3

@@ -36,8 +36,16 @@ def run(tmp_path_factory):
     commands.write_analysis(analysis, tmp / "a")
     generation = commands.generate(tmp / "a" / "model.npz", count=60, seed=4,
                                    output=tmp / "g", fmt="none")
+    # two seeds of one set's mechanical results (as grainshape mechanics writes them)
+    for seed, angle in enumerate((31.0, 35.0)):
+        run_dir = tmp / "mech" / f"real_s{seed}_repose_liggghts"
+        run_dir.mkdir(parents=True)
+        (run_dir / "mechanics.csv").write_text(
+            "test,engine,measure,value,unit,seed\n"
+            f"repose,liggghts,angle_of_repose,{angle},deg,{seed}\n")
     path = commands.report(tmp / "a", output=tmp / "a" / "report.html", analysis=analysis,
-                           generation=generation, originals=originals, angularity=12, dem=20)
+                           generation=generation, originals=originals, angularity=12, dem=20,
+                           mechanics=[tmp / "mech"])
     return analysis, generation, path
 
 
@@ -81,3 +89,12 @@ def test_dem_view_table_and_csv(run):
             assert float(cell) == pytest.approx(float(by[(str(b), r[0])]["pvalue"]), rel=1e-3)
     assert {r["n_real"] for r in table} == {"10"} and {r["n_other"] for r in table} == {"20"}
     assert np.all([0.0 <= float(r["pvalue"]) <= 1.0 for r in table])
+
+
+def test_mechanics_section_last_with_the_seeds_as_mean_and_sd(run):
+    page = run[2].read_text()
+    (caption, header, rows), = [t for t in _tables(page) if "DEM tests" in t[0]]
+    assert header == ["test", "engine", "measure", "unit", "real_repose_liggghts"]
+    # mean 33, s.d. 2.83 over the two seeds
+    assert rows == [["repose", "liggghts", "angle_of_repose", "deg", "33 ± 2.8 (2)"]]
+    assert page.index("DEM view</h2>") < page.index("Mechanics</h2>")

@@ -325,6 +325,7 @@ def _cmd_report(args, console: Console) -> int:
     path = commands.report(args.folder, output=args.output, generated=args.generated,
                            figure_format=args.figure_format, angularity=args.angularity,
                            dem=args.dem, seed=args.seed, preset=args.preset,
+                           mechanics=args.mechanics or (),
                            progress=console.progress("figures"))
     console.info(f"report: {path}")
     return 0

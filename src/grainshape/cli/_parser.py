@@ -415,6 +415,10 @@ def build_parser() -> argparse.ArgumentParser:
          help="DEM view: convex hulls reduced to 16, 32, 64 vertices of the original meshes and "
               "of the first N generated grains, compared (needs the original meshes: the "
               "embedded stones); 0: none")
+    p.add_argument("--mechanics", metavar="PATH", action="append",
+                   help="add a section of mechanical test results: a mechanics.csv, its result "
+                        "folder (grainshape mechanics) or a folder of such folders (the seeds "
+                        "of one set as mean and s.d.); repeatable")
     _add_common(p, output_folder=False)
 
     p = sub.add_parser(

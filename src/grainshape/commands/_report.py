@@ -24,7 +24,8 @@ def report(folder: str | os.PathLike, *, output: str | os.PathLike | None = None
            count: int = _d.REPORT["count"], analysis: Analysis | None = None,
            generation: Generation | None = None, originals: Sequence | None = None,
            angularity: int = _d.REPORT["angularity"], dem: int = _d.REPORT["dem"],
-           preset: str = _d.GENERATE["preset"], progress=None) -> Path:
+           preset: str = _d.GENERATE["preset"], mechanics: Sequence = (),
+           progress=None) -> Path:
     """Draw every figure of an analysis and write the self-contained HTML report
     (:func:`grainshape.report.study_report`).
 
@@ -46,7 +47,10 @@ def report(folder: str | os.PathLike, *, output: str | os.PathLike | None = None
     ``dem_view.csv`` beside the report; 0: none) is drawn. ``angularity`` > 0 adds the
     angularity (docs/architecture.md) to the comparison, computed on the first ``angularity``
     generated grains and on every real grain (original meshes, unless the analysis has it in
-    its properties, and radial meshes): about 0.05 - 0.3 s a grain.
+    its properties, and radial meshes): about 0.05 - 0.3 s a grain. ``mechanics``: results of
+    ``grainshape mechanics`` (``mechanics.csv`` files, their folders, or folders of such
+    folders) shown in a last section, "Mechanics"
+    (:func:`grainshape.mechanics.mechanics_summary`; the seeds of one set as mean ± s.d.).
     """
     from ..generate import GrainGenerator
     from ..io import load_grains
@@ -55,6 +59,11 @@ def report(folder: str | os.PathLike, *, output: str | os.PathLike | None = None
     from ..validate import read_property_csv
 
     seed = check_int(seed, "seed", low=0)
+    mech = None
+    if mechanics:                     # read first: a broken file is refused before any work
+        from ..mechanics import mechanics_summary
+
+        mech = mechanics_summary(mechanics)
     angularity = check_int(angularity, "angularity", low=0)
     dem = check_int(dem, "dem", low=0)
     if figure_format not in ("png", "svg", "pdf"):
@@ -123,12 +132,17 @@ def report(folder: str | os.PathLike, *, output: str | os.PathLike | None = None
     elif dem:
         notes = (*notes, "No DEM view: the original meshes of the real grains are not "
                          "available.")
-    from ..report import Section, Table
+    from ..report import ReportFigure, Section, Table
     from ..scan import scan_report_summary
 
     summary = scan_report_summary(folder)
     scans = None if summary is None else Section(summary.title, text=summary.text, tables=[
         Table(summary.columns, summary.rows, caption=summary.caption)])
+    last = ()
+    if mech is not None:
+        last = (Section(mech.title, text=mech.text, tables=[Table(mech.columns, mech.rows,
+                                                                  caption=mech.caption)],
+                        figures=[ReportFigure(str(f), caption=c) for f, c in mech.figures]),)
     path = Path(output) if output else folder / layout.REPORT
     report_path = study_report(path, dataset=dataset, model=model, study=study, generator=generator,
                         generated_table=gen_table, generated_meshes=gen_meshes,
@@ -136,6 +150,7 @@ def report(folder: str | os.PathLike, *, output: str | os.PathLike | None = None
                         example=example, figure_folder=folder / layout.FIGURES,
                         figure_format=figure_format, notes=notes,
                         sections_after_real=() if scans is None else (scans,),
+                        sections_last=last,
                         settings={"folder": destination_of(folder),
                                   "angularity": angularity, "dem": dem if originals else 0},
                         original_meshes=originals, original_table=original_table,

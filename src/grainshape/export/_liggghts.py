@@ -75,46 +75,62 @@ def template_line(i: int, seed: int, stem: str, n_spheres: int, density: float, 
             f"{t[0][0]!r} {t[0][1]!r} {t[0][2]!r} {t[1][1]!r} {t[1][2]!r} {t[2][2]!r}")
 
 
-_SCRIPT = """\
-# Gravity deposition of grainshape multisphere clumps, for LIGGGHTS (tested with
-# LIGGGHTS-PUBLIC 3.8.0, Debian package liggghts). Written by grainshape; edit freely.
-# Run in this folder:  liggghts -in in.deposit
-# SI units; the templates (templates.in) give each grain's real mass and inertia tensor about
-# its centre of mass; the sphere files are in the grain's axes, origin at the centre of mass.
-# Box: walls at x {xlo!r} {xhi!r}, y {ylo!r} {yhi!r}, floor z {zlo!r}, open top.
-# Time step: {dt_fraction!r} of the Rayleigh time of the smallest sphere ({r_min!r} m).
+def _pair_table(value, n_types: int) -> str:
+    """``peratomtypepair`` values: a scalar for every pair, or an ``n_types`` x ``n_types``
+    nested list, row by row."""
+    rows = value if isinstance(value, (list, tuple)) else [[value] * n_types] * n_types
+    return " ".join(f"{float(x)!r}" for row in rows for x in row)
 
-atom_style granular
-atom_modify map array
-boundary f f f
-newton off
-communicate single vel yes
-units si
 
-region domain block {dxlo!r} {dxhi!r} {dylo!r} {dyhi!r} {dzlo!r} {dzhi!r} units box
-create_box 1 domain
-neighbor {skin!r} bin
-neigh_modify delay 0
+def deck_preamble(*, domain, n_types: int, skin: float, young: float, poisson: float,
+                  restitution, friction, rolling=None, dt: float) -> str:
+    """The opening of a grainshape LIGGGHTS script: SI units, the domain box ``domain``
+    ((lo, hi) per axis, 6 values), ``n_types`` atom types, the Hertz contact law with history
+    (and LIGGGHTS' ``cdt`` rolling resistance when ``rolling`` is given), the materials
+    (``restitution``, ``friction``, ``rolling``: a scalar or an ``n_types`` x ``n_types``
+    table), the time step and gravity -z."""
+    law = "hertz tangential history" + (" rolling_friction cdt" if rolling is not None else "")
+    lines = [
+        "atom_style granular", "atom_modify map array", "boundary f f f", "newton off",
+        "communicate single vel yes", "units si", "",
+        "region domain block " + " ".join(f"{float(x)!r}" for x in domain) + " units box",
+        f"create_box {n_types} domain", f"neighbor {float(skin)!r} bin", "neigh_modify delay 0",
+        "",
+        "fix m1 all property/global youngsModulus peratomtype "
+        + " ".join([f"{float(young)!r}"] * n_types),
+        "fix m2 all property/global poissonsRatio peratomtype "
+        + " ".join([f"{float(poisson)!r}"] * n_types),
+        f"fix m3 all property/global coefficientRestitution peratomtypepair {n_types} "
+        + _pair_table(restitution, n_types),
+        f"fix m4 all property/global coefficientFriction peratomtypepair {n_types} "
+        + _pair_table(friction, n_types)]
+    if rolling is not None:
+        lines.append(f"fix m5 all property/global coefficientRollingFriction peratomtypepair "
+                     f"{n_types} " + _pair_table(rolling, n_types))
+    lines += [f"pair_style gran model {law}", "pair_coeff * *", f"timestep {float(dt)!r}",
+              "fix gravi all gravity 9.81 vector 0.0 0.0 -1.0", ""]
+    return "\n".join(lines) + "\n"
 
-fix m1 all property/global youngsModulus peratomtype {young!r}
-fix m2 all property/global poissonsRatio peratomtype {poisson!r}
-fix m3 all property/global coefficientRestitution peratomtypepair 1 {restitution!r}
-fix m4 all property/global coefficientFriction peratomtypepair 1 {friction!r}
-pair_style gran model hertz tangential history
-pair_coeff * *
-timestep {dt!r}
-fix gravi all gravity 9.81 vector 0.0 0.0 -1.0
 
-fix floor all wall/gran model hertz tangential history primitive type 1 zplane {zlo!r}
-fix wxlo all wall/gran model hertz tangential history primitive type 1 xplane {xlo!r}
-fix wxhi all wall/gran model hertz tangential history primitive type 1 xplane {xhi!r}
-fix wylo all wall/gran model hertz tangential history primitive type 1 yplane {ylo!r}
-fix wyhi all wall/gran model hertz tangential history primitive type 1 yplane {yhi!r}
+def wall_law(rolling: bool) -> str:
+    """``fix ... wall/gran`` with the contact law of :func:`deck_preamble`."""
+    return "wall/gran model hertz tangential history" + (" rolling_friction cdt" if rolling
+                                                         else "")
 
+
+def deck_insertion(*, n: int, seed_pdd: int, seed_ins: int, region: str, thermo: int,
+                   record: int) -> str:
+    """Every template of ``templates.in`` inserted once (number-based weights 1/N, drawn
+    exactly for N insertions) by ``insert/pack`` in ``region`` (a LIGGGHTS region body, e.g.
+    ``block x0 x1 y0 y1 z0 z1``), the multisphere integration, the kinetic energy and contact
+    computes, a first step and ``initial.dump``, and the kinetic energy record every
+    ``record`` steps (``kinetic_energy.txt``)."""
+    weights = " ".join(f"pts{i} {1.0 / n!r}" for i in range(n))
+    return f"""\
 include templates.in
 # every template once: number-based weights 1/N, drawn exactly for N insertions
 fix pdd all particledistribution/discrete/numberbased {seed_pdd} {n} {weights}
-region ins block {ixlo!r} {ixhi!r} {iylo!r} {iyhi!r} {izlo!r} {izhi!r} units box
+region ins {region} units box
 fix ins all insert/pack seed {seed_ins} distributiontemplate pdd insert_every once &
     overlapcheck yes all_in yes particles_in_region {n} region ins ntry_mc 10000
 fix ms all multisphere
@@ -128,8 +144,35 @@ thermo {thermo}
 thermo_modify lost error norm no
 
 run 1
-write_dump all custom initial.dump id id_multisphere x y z radius mass modify format {fmt}
+write_dump all custom initial.dump id id_multisphere x y z radius mass modify format {DUMP_FORMAT}
 fix rec all print {record} "${{st}} ${{ke}}" file kinetic_energy.txt screen no title "# step ke_J"
+"""
+
+
+#: The number format of the dumps (atom id, body id, x y z, radius, body mass).
+DUMP_FORMAT = '"%d %d %.12e %.12e %.12e %.12e %.12e"'
+
+_SCRIPT_HEAD = """\
+# Gravity deposition of grainshape multisphere clumps, for LIGGGHTS (tested with
+# LIGGGHTS-PUBLIC 3.8.0, Debian package liggghts). Written by grainshape; edit freely.
+# Run in this folder:  liggghts -in in.deposit
+# SI units; the templates (templates.in) give each grain's real mass and inertia tensor about
+# its centre of mass; the sphere files are in the grain's axes, origin at the centre of mass.
+# Box: walls at x {xlo!r} {xhi!r}, y {ylo!r} {yhi!r}, floor z {zlo!r}, open top.
+# Time step: {dt_fraction!r} of the Rayleigh time of the smallest sphere ({r_min!r} m).
+
+"""
+
+_SCRIPT_WALLS = """\
+fix floor all {law} primitive type 1 zplane {zlo!r}
+fix wxlo all {law} primitive type 1 xplane {xlo!r}
+fix wxhi all {law} primitive type 1 xplane {xhi!r}
+fix wylo all {law} primitive type 1 yplane {ylo!r}
+fix wyhi all {law} primitive type 1 yplane {yhi!r}
+
+"""
+
+_SCRIPT_TAIL = """\
 run {n_steps}
 write_dump all custom final.dump id id_multisphere x y z radius mass modify format {fmt}
 dump contacts all local 1 contacts.dump c_cc[1] c_cc[2]
@@ -170,16 +213,19 @@ def write_liggghts_script(path: str | os.PathLike, cs, *, young: float = 5e7,
     n_steps = int(math.ceil((2 * fall + settle_time) / dt / record_every)) * record_every
     seeds = liggghts_primes(n + 2)
     eps = 0.01 * reach
-    fmt = '"%d %d %.12e %.12e %.12e %.12e %.12e"'
-    text = _SCRIPT.format(
-        xlo=0.0, xhi=width, ylo=0.0, yhi=width, zlo=0.0, dt_fraction=float(dt_fraction),
-        r_min=r_min, dxlo=-eps, dxhi=width + eps, dylo=-eps, dyhi=width + eps, dzlo=-eps,
-        dzhi=height + 2 * reach, skin=0.5 * r_min, young=float(young), poisson=float(poisson),
-        restitution=float(restitution), friction=float(friction), dt=dt,
-        seed_pdd=seeds[n], seed_ins=seeds[n + 1], n=n,
-        weights=" ".join(f"pts{i} {1.0 / n!r}" for i in range(n)),
-        ixlo=eps, ixhi=width - eps, iylo=eps, iyhi=width - eps, izlo=eps, izhi=height,
-        thermo=max(1000, record_every), fmt=fmt, record=int(record_every), n_steps=n_steps)
+    text = (_SCRIPT_HEAD.format(xlo=0.0, xhi=width, ylo=0.0, yhi=width, zlo=0.0,
+                                dt_fraction=float(dt_fraction), r_min=r_min)
+            + deck_preamble(domain=(-eps, width + eps, -eps, width + eps, -eps,
+                                    height + 2 * reach), n_types=1, skin=0.5 * r_min,
+                            young=young, poisson=poisson, restitution=restitution,
+                            friction=friction, dt=dt)
+            + _SCRIPT_WALLS.format(law=wall_law(False), xlo=0.0, xhi=width, ylo=0.0,
+                                   yhi=width, zlo=0.0)
+            + deck_insertion(n=n, seed_pdd=seeds[n], seed_ins=seeds[n + 1],
+                             region=f"block {eps!r} {width - eps!r} {eps!r} {width - eps!r} "
+                                    f"{eps!r} {height!r}",
+                             thermo=max(1000, record_every), record=int(record_every))
+            + _SCRIPT_TAIL.format(n_steps=n_steps, fmt=DUMP_FORMAT))
     path = Path(path)
     with atomic_write(path) as handle:
         handle.write(text)

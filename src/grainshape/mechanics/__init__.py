@@ -6,11 +6,14 @@
   :class:`MechanicsResult`.
 * The tests (definitions of the measures: module ``_measures``): **settle** (porosity of the
   central region, mean coordination number), **repose** (angle of repose of a heap left by a
-  lifted box, fitted on its free surface), **shear** (direct shear at two normal stresses: peak
+  slowly lifted cylinder, fitted on its free surface; also the porosity and coordination of the
+  column in the cylinder before the lift), **shear** (direct shear at two normal stresses: peak
   and residual friction angles, dilatancy angle).
 * Engines: LMGC90 (``compas-lmgc90``, rigid convex polyhedra, non-smooth contact dynamics) for
   all three; LIGGGHTS (multi-sphere clumps, Hertz) for settle and repose (:data:`ENGINES_OF`
   and the reason for shear).
+* :func:`mechanics_summary`: the measures of results (one or many seeds) for the report's
+  "Mechanics" section (``grainshape report --mechanics``).
 * :class:`MechanicsError`: a test that cannot run or failed, naming engine, test, specimen.
 
 User documentation: docs/dem.md, section 11.
@@ -27,6 +30,7 @@ from ._setup import (
     default_parameters,
     read_specimen,
 )
+from ._summary import MechanicsSummary, mechanics_summary, read_mechanics_csv
 
 __all__ = [
     "run_test",
@@ -43,4 +47,7 @@ __all__ = [
     "central_coordination",
     "repose_angle",
     "shear_measures",
+    "mechanics_summary",
+    "MechanicsSummary",
+    "read_mechanics_csv",
 ]

@@ -1,17 +1,21 @@
-"""The settle and repose tests in LIGGGHTS (multi-sphere clumps, Hertz contacts with history).
+"""The settle and repose tests in LIGGGHTS (multi-sphere clumps, Hertz contacts with history,
+LIGGGHTS' ``cdt`` rolling resistance).
 
 One input script, ``in.mechanics``, in the run's ``liggghts/`` folder beside the clumps'
-``templates.in`` and sphere files:
+``templates.in`` and sphere files. Atom types: 1 the grains, 2 the floor, 3 the walls.
 
-1. every grain inserted once at random (``insert/pack``, no overlap) in a region above the floor
-   of a square box of ``box_width`` (four ``wall/gran`` planes and the floor);
-2. a fall of the insertion height, then chunks of 0.05 s until the kinetic energy is under
-   ``ke_stop`` x ``m_total g d50`` (``settled.dump``, ``contacts.dump``); no rest within
-   ``max_time`` seconds is an error;
-3. repose only: the four walls are removed at once (a box lifted infinitely fast) and the grains
-   run out on the floor, which then acts as the rough plate (its friction ``plate_friction``;
-   the domain, closed by far walls, is wide enough for a heap of 20 degrees), until rest again
-   (``final.dump``).
+* **settle**: every grain inserted once at random (``insert/pack``, no overlap) in a region
+  above the floor of a square box of ``box_width`` (four ``wall/gran`` planes and the floor);
+  a fall of the insertion height, then chunks of 0.05 s until the kinetic energy is under
+  ``ke_stop`` x ``m_total g d50`` (``settled.dump``, ``contacts.dump``); no rest within
+  ``max_time`` seconds is an error.
+* **repose** (the lifted-cylinder test): the grains are deposited the same way in a cylinder
+  of diameter ``box_width`` standing on the rough plate (a mesh wall, ``cylinder.stl``); the
+  column at rest gives the porosity and coordination of its central region (the cylinder
+  inset by ``inset``), then the cylinder is lifted at ``lift_speed`` until its bottom edge is
+  above the column, removed, and the heap comes to rest on the plate (``final.dump``), whose
+  friction is ``plate_friction``. The domain, closed by far walls, is wide enough for a heap
+  of 12 degrees.
 
 The log is ``log.liggghts`` and the screen output ``screen.txt`` (``-screen none`` crashes this
 build, docs/dem.md section 10).
@@ -27,61 +31,45 @@ from pathlib import Path
 import numpy as np
 
 from .._files import atomic_write
+from ..export._liggghts import DUMP_FORMAT, deck_insertion, deck_preamble, wall_law
 from ._setup import MechanicsError
 
 __all__ = ["run_liggghts"]
 
 _CHUNK_TIME = 0.05         # s between two checks of the stopping rule
 _MAX_TIME = 8.0            # s of simulated time at most per stage
+_CYLINDER_SIDES = 32       # facets of the cylinder's mesh
 
-_HEAD = """\
-# grainshape mechanics: {test} test in LIGGGHTS (SI units: m, kg, s, Pa). Written by grainshape.
-# Run in this folder:  liggghts -in in.mechanics
-atom_style granular
-atom_modify map array
-boundary f f f
-newton off
-communicate single vel yes
-units si
-region domain block {dlo!r} {dhi!r} {dlo!r} {dhi!r} {zlo!r} {ztop!r} units box
-create_box 2 domain
-neighbor {skin!r} bin
-neigh_modify delay 0
-# type 1 grains, type 2 floor and walls
-fix m1 all property/global youngsModulus peratomtype {young!r} {young!r}
-fix m2 all property/global poissonsRatio peratomtype {poisson!r} {poisson!r}
-fix m3 all property/global coefficientRestitution peratomtypepair 2 {e!r} {e!r} {e!r} {e!r}
-fix m4 all property/global coefficientFriction peratomtypepair 2 {mu!r} {muw!r} {muw!r} {mup!r}
-fix m5 all property/global coefficientRollingFriction peratomtypepair 2 {mur!r} {mur!r} {mur!r} {mur!r}
-pair_style gran model hertz tangential history rolling_friction cdt
-pair_coeff * *
-timestep {dt!r}
-fix gravi all gravity 9.81 vector 0.0 0.0 -1.0
-fix floor all wall/gran model hertz tangential history rolling_friction cdt primitive type 2 zplane 0.0
-fix wxlo all wall/gran model hertz tangential history rolling_friction cdt primitive type 2 xplane 0.0
-fix wxhi all wall/gran model hertz tangential history rolling_friction cdt primitive type 2 xplane {w!r}
-fix wylo all wall/gran model hertz tangential history rolling_friction cdt primitive type 2 yplane 0.0
-fix wyhi all wall/gran model hertz tangential history rolling_friction cdt primitive type 2 yplane {w!r}
-include templates.in
-fix pdd all particledistribution/discrete/numberbased {seed_pdd} {n} {weights}
-region ins block {eps!r} {wi!r} {eps!r} {wi!r} {eps!r} {hins!r} units box
-fix ins all insert/pack seed {seed_ins} distributiontemplate pdd insert_every once &
-    overlapcheck yes all_in yes particles_in_region {n} region ins ntry_mc 10000
-fix ms all multisphere
-compute cc all pair/gran/local id
-compute ke all ke/multisphere
-variable ke equal c_ke
-variable st equal step
-thermo_style custom step atoms c_ke
-thermo {thermo}
-thermo_modify lost error norm no
-run 1
-write_dump all custom initial.dump id id_multisphere x y z radius mass modify format {fmt}
-fix rec all print {record} "${{st}} ${{ke}}" file kinetic_energy.txt screen no title "# step ke_J"
+_HEAD = "# grainshape mechanics: {test} test in LIGGGHTS (SI units: m, kg, s, Pa). Written by \
+grainshape.\n# Run in this folder:  liggghts -in in.mechanics\n# atom types: 1 grains, 2 floor \
+(plate), 3 walls\n"
+
+_BOX = """\
+fix floor all {law} primitive type 2 zplane 0.0
+fix wxlo all {law} primitive type 3 xplane 0.0
+fix wxhi all {law} primitive type 3 xplane {w!r}
+fix wylo all {law} primitive type 3 yplane 0.0
+fix wyhi all {law} primitive type 3 yplane {w!r}
+"""
+
+_CYLINDER = """\
+fix floor all {law} primitive type 2 zplane 0.0
+fix exlo all {law} primitive type 3 xplane {dlo!r}
+fix exhi all {law} primitive type 3 xplane {dhi!r}
+fix eylo all {law} primitive type 3 yplane {dlo!r}
+fix eyhi all {law} primitive type 3 yplane {dhi!r}
+fix cyl all mesh/surface file cylinder.stl type 3
+fix wcyl all {law} mesh n_meshes 1 meshes cyl
+"""
+
+_SETTLE = """\
+unfix ins
 run {fall}
+# the chunks of the stopping rule skip the set-up of a run (nothing changes between them; the
+# set-up of 300 templates costs LIGGGHTS seconds a run)
 variable a loop {chunks}
 label settle
-run {chunk}
+run {chunk} pre no post no
 if "${{ke}} < {ke_stop!r}" then "jump SELF settled"
 next a
 jump SELF settle
@@ -95,20 +83,31 @@ run 0
 undump contacts
 """
 
-_REPOSE = """\
-# the box is lifted at once: the four walls go, the grains run out on the rough floor
-unfix wxlo
-unfix wxhi
-unfix wylo
-unfix wyhi
-fix exlo all wall/gran model hertz tangential history rolling_friction cdt primitive type 2 xplane {dlo!r}
-fix exhi all wall/gran model hertz tangential history rolling_friction cdt primitive type 2 xplane {dhi!r}
-fix eylo all wall/gran model hertz tangential history rolling_friction cdt primitive type 2 yplane {dlo!r}
-fix eyhi all wall/gran model hertz tangential history rolling_friction cdt primitive type 2 yplane {dhi!r}
-run {fall}
+_LIFT = """\
+# the cylinder is lifted slowly until its bottom edge is above every grain, then removed
+compute zmax all reduce max z
+thermo_style custom step atoms c_ke c_zmax
+run 0
+variable s0 equal ${{st}}
+variable lifted equal {lift_speed!r}*(step-${{s0}})*{dt!r}
+variable clear equal c_zmax+{r_max!r}
+fix lift all move/mesh mesh cyl linear 0.0 0.0 {lift_speed!r}
+run 1
+variable c loop {lift_chunks}
+label lifting
+run {chunk} pre no post no
+if "${{lifted}} > ${{clear}}" then "jump SELF lifted"
+next c
+jump SELF lifting
+label lifted
+print "GRAINSHAPE LIFTED by ${{lifted}} m at step ${{st}}"
+unfix lift
+unfix wcyl
+unfix cyl
+run 1
 variable b loop {chunks}
 label runout
-run {chunk}
+run {chunk} pre no post no
 if "${{ke}} < {ke_stop!r}" then "jump SELF heap"
 next b
 jump SELF runout
@@ -123,6 +122,32 @@ _TAIL = """\
 label finish
 print "GRAINSHAPE END"
 """
+
+
+def _cylinder_stl(path: Path, centre: float, radius: float, height: float) -> None:
+    """The side of a vertical cylinder (axis at x = y = ``centre``, z from 0 to ``height``)
+    as an ASCII STL of ``_CYLINDER_SIDES`` quadrilaterals; its polygon circumscribes the
+    circle of ``radius``, so no grain inserted in that circle touches it."""
+    r = radius / math.cos(math.pi / _CYLINDER_SIDES)
+    a = 2 * math.pi * np.arange(_CYLINDER_SIDES + 1) / _CYLINDER_SIDES
+    x, y = centre + r * np.cos(a), centre + r * np.sin(a)
+    # rows of facets at most 4 facet widths tall (LIGGGHTS stops without a word on a mesh of
+    # slivers: a 4 m tall facet 12 mm wide)
+    rows = max(1, int(math.ceil(height / (4 * 2 * r * math.sin(math.pi / _CYLINDER_SIDES)))))
+    z = np.linspace(0.0, height, rows + 1)
+    lines = ["solid cylinder"]
+    for k in range(_CYLINDER_SIDES):
+        for j in range(rows):
+            p = [(x[k], y[k], z[j]), (x[k + 1], y[k + 1], z[j]),
+                 (x[k + 1], y[k + 1], z[j + 1]), (x[k], y[k], z[j + 1])]
+            for tri in ((p[0], p[1], p[2]), (p[0], p[2], p[3])):
+                lines += [" facet normal 0 0 0", "  outer loop"]
+                lines += [f"   vertex {float(u)!r} {float(v)!r} {float(w)!r}"
+                          for u, v, w in tri]
+                lines += ["  endloop", " endfacet"]
+    lines.append("endsolid cylinder")
+    with atomic_write(path) as handle:
+        handle.write("\n".join(lines) + "\n")
 
 
 def _write_templates(cs, folder: Path) -> tuple[list, float, float]:
@@ -151,39 +176,70 @@ def _write_templates(cs, folder: Path) -> tuple[list, float, float]:
     return local, reach, r_min
 
 
-def _script(test, grains, params, n, reach, r_min, seeds) -> tuple[str, dict]:
+def _script(test, grains, params, n, reach, r_min, seeds, r_max) -> tuple[str, dict]:
     p = {k: v.value for k, v in params.items()}
     w = float(p["box_width"])
     vol = float(np.sum(grains.mass_kg)) / grains.density
-    # the insertion region: bounding spheres at a volume fraction of 0.3, above the floor
-    h_ins = max(2.5 * reach, n * (4.0 / 3.0) * math.pi * reach ** 3 / (0.3 * w * w)) + reach
-    bed = vol / (0.55 * w * w)                       # the settled bed, about
-    half = 0.5 * w + (2.75 * bed + 2 * reach if test == "repose" else 0.0)
+    law = wall_law(True)
     shear_mod = p["young"] / (2 * (1 + p["poisson"]))
     rayleigh = math.pi * r_min * math.sqrt(grains.density / shear_mod) / (
         0.1631 * p["poisson"] + 0.8766)
     dt = float(f"{p['dt_fraction'] * rayleigh:.3g}")
     chunk = max(1, int(round(_CHUNK_TIME / dt)))
+    eps = 0.01 * reach
+    # the insertion region: bounding spheres at a volume fraction of 0.3, above the floor
+    footprint = w * w if test != "repose" else math.pi * (0.5 * w - eps) ** 2
+    h_ins = max(2.5 * reach, n * (4.0 / 3.0) * math.pi * reach ** 3 / (0.3 * footprint)) + reach
+    ztop = h_ins + 2 * reach
     fall = int(math.ceil(math.sqrt(2 * h_ins / 9.81) / dt))
     ke_stop = p["ke_stop"] * float(np.sum(grains.mass_kg)) * 9.81 * grains.d50
-    eps = 0.01 * reach
-    values = dict(
-        test=test, dlo=0.5 * w - half, dhi=0.5 * w + half, zlo=-eps, ztop=h_ins + 2 * reach,
-        skin=0.5 * r_min, young=float(p["young"]), poisson=float(p["poisson"]),
-        e=float(p["restitution"]), mur=float(p["rolling_friction"]), mu=float(p["friction"]), muw=float(p["wall_friction"]),
-        mup=float(p["plate_friction"] if test == "repose" else p["wall_friction"]), dt=dt, w=w,
-        seed_pdd=seeds[0], seed_ins=seeds[1], n=n,
-        weights=" ".join(f"pts{i} {1.0 / n!r}" for i in range(n)), eps=eps, wi=w - eps,
-        hins=h_ins, thermo=max(1000, chunk), fmt='"%d %d %.12e %.12e %.12e %.12e %.12e"',
-        record=chunk, fall=fall, chunks=int(math.ceil(_MAX_TIME / _CHUNK_TIME)), chunk=chunk,
-        ke_stop=ke_stop, max_time=_MAX_TIME)
-    text = _HEAD.format(**values)
+    info = {"dt": dt, "insertion_height": h_ins, "ke_stop_J": ke_stop, "chunk_steps": chunk,
+            "max_time": _MAX_TIME}
+    values = dict(law=law, w=w, fall=fall, chunks=int(math.ceil(_MAX_TIME / _CHUNK_TIME)),
+                  chunk=chunk, ke_stop=ke_stop, max_time=_MAX_TIME, fmt=DUMP_FORMAT)
     if test == "repose":
-        text += _REPOSE.format(**values)
+        # the far walls leave room for a cone of the bulk volume (porosity 0.42) at 12 degrees
+        cone = (3 * vol / 0.58 / (math.pi * math.tan(math.radians(12.0)))) ** (1 / 3)
+        half = max(cone, 0.5 * w) + 2 * reach
+        dlo, dhi = 0.5 * w - half, 0.5 * w + half
+        # the cylinder is twice as tall as the column can be (a bed of porosity 0.5, at
+        # most): the grains inserted above it fall into it, and it rises past that column
+        bed = vol / (0.5 * math.pi * (0.5 * w) ** 2)
+        lift = bed + 2 * reach
+        cylinder = min(ztop, 2 * bed + 2 * reach)
+        lift_steps = int(math.ceil(lift / float(p["lift_speed"]) / dt))
+        values["lift_chunks"] = int(math.ceil(lift_steps / chunk))
+        domain = (dlo, dhi, dlo, dhi, -eps, max(ztop, cylinder + lift + reach))
+        region = f"cylinder z {0.5 * w!r} {0.5 * w!r} {0.5 * w - eps!r} {eps!r} {h_ins!r}"
+        walls = _CYLINDER.format(dlo=dlo, dhi=dhi, **values)
+        info.update(plate_half_width=half, cylinder_height=cylinder, lift_distance=lift,
+                    lift_steps=lift_steps, column_radius=0.5 * w)
+        friction = _types(p["friction"], p["plate_friction"], p["wall_friction"])
+    else:
+        domain = (0.0, w, 0.0, w, -eps, ztop)
+        region = f"block {eps!r} {w - eps!r} {eps!r} {w - eps!r} {eps!r} {h_ins!r}"
+        walls = _BOX.format(**values)
+        friction = _types(p["friction"], p["wall_friction"], p["wall_friction"])
+    mur = float(p["rolling_friction"])
+    text = (_HEAD.format(test=test)
+            + deck_preamble(domain=domain, n_types=3, skin=0.5 * r_min, young=p["young"],
+                            poisson=p["poisson"], restitution=p["restitution"],
+                            friction=friction, rolling=mur, dt=dt)
+            + walls
+            + deck_insertion(n=n, seed_pdd=seeds[0], seed_ins=seeds[1], region=region,
+                             thermo=max(1000, chunk), record=chunk)
+            + _SETTLE.format(**values))
+    if test == "repose":
+        text += _LIFT.format(lift_speed=float(p["lift_speed"]), dt=dt, r_max=r_max, **values)
     text += _TAIL
-    info = {"dt": dt, "insertion_height": h_ins, "plate_half_width": half, "ke_stop_J": ke_stop,
-            "chunk_steps": chunk, "max_time": _MAX_TIME}
     return text, info
+
+
+def _types(grain: float, floor: float, wall: float) -> list:
+    """The friction table of the atom types 1 grains, 2 floor, 3 walls (floor and walls do not
+    touch each other)."""
+    g, f, w = float(grain), float(floor), float(wall)
+    return [[g, f, w], [f, f, w], [w, w, w]]
 
 
 def _bodies(rows, local):
@@ -230,7 +286,11 @@ def run_liggghts(test: str, grains, params: dict, folder: Path, *, seed: int,
     local, reach, r_min = _write_templates(cs, folder)
     # distinct from the templates' seeds (the primes from 15485863 on), one pair per seed
     primes = liggghts_primes(2, start=32452843 + 1000 * (int(seed) % 100000))
-    text, info = _script(test, grains, params, grains.n, reach, r_min, primes)
+    r_max = max(float(s[:, 3].max()) for s in local)
+    text, info = _script(test, grains, params, grains.n, reach, r_min, primes, r_max)
+    if test == "repose":
+        _cylinder_stl(folder / "cylinder.stl", info["column_radius"], info["column_radius"],
+                      info["cylinder_height"])
     with atomic_write(folder / "in.mechanics") as handle:
         handle.write(text)
     try:

@@ -6,6 +6,8 @@
   ``inset`` under the bed height ``H`` (``H`` = twice the median height of the grains' centres:
   a uniform bed of height ``H`` has its median centre at ``H / 2``). The standard error is
   ``sqrt(phi (1 - phi) / n_points)``.
+* **In the repose test's column** (before the cylinder is lifted) the same two measures, in
+  the cylinder inset by ``inset`` from its wall, the floor and the bed's top.
 * **Mean coordination number** (settle): grain-grain contacts (a pair once) per grain, over the
   grains whose centre lies in the central region, ``Z = sum of their contacts / their count``
   (walls not counted).
@@ -41,27 +43,46 @@ def _region(lo, hi, positions, inset):
     return a, b, height
 
 
-def central_porosity(inside, lo, hi, positions, inset, *, n_points=50_000, rng=0):
+def _in_column(points, lo, hi, inset, round_):
+    """Which ``points`` lie in the round column inscribed in the box ``lo``-``hi``, inset by
+    ``inset`` from its side (all of them when ``round_`` is False)."""
+    if not round_:
+        return np.ones(len(points), dtype=bool)
+    c = 0.5 * (np.asarray(lo, dtype=np.float64) + np.asarray(hi, dtype=np.float64))
+    radius = 0.5 * (float(hi[0]) - float(lo[0])) - inset
+    return np.hypot(points[:, 0] - c[0], points[:, 1] - c[1]) <= radius
+
+
+def central_porosity(inside, lo, hi, positions, inset, *, n_points=50_000, rng=0,
+                     round_=False):
     """``(porosity, stderr, region_lo, region_hi)``; ``inside(points) -> bool array``. None
-    when the region is empty (a bed less than two insets high)."""
+    when the region is empty (a bed less than two insets high). ``round_``: the grains stand
+    in a cylinder inscribed in the box ``lo``-``hi`` (the repose test's column), and the region
+    is that cylinder inset by ``inset``; ``n_points`` are then the points kept inside it."""
     a, b, _ = _region(lo, hi, positions, inset)
     if np.any(b <= a):
         return None
-    pts = a + np.random.default_rng(rng).random((n_points, 3)) * (b - a)
+    gen = np.random.default_rng(rng)
+    pts = np.empty((0, 3))
+    while len(pts) < n_points:
+        more = a + gen.random((n_points, 3)) * (b - a)
+        pts = np.vstack([pts, more[_in_column(more, lo, hi, inset, round_)]])
+    pts = pts[:n_points]
     solid = float(np.mean(inside(pts)))
     return 1.0 - solid, math.sqrt(solid * (1 - solid) / n_points), a, b
 
 
-def central_coordination(contacts, lo, hi, positions, inset):
+def central_coordination(contacts, lo, hi, positions, inset, *, round_=False):
     """Mean grain-grain contacts of the grains whose centre is in the central region (and how
-    many grains that is); over all grains when the region holds none."""
+    many grains that is); over all grains when the region holds none. ``round_``: as for
+    :func:`central_porosity`."""
     p = np.asarray(positions, dtype=np.float64)
     a, b, _ = _region(lo, hi, p, inset)
     count = np.zeros(len(p))
     for i, j in {tuple(sorted(c)) for c in contacts}:
         count[i] += 1
         count[j] += 1
-    sel = np.all((p >= a) & (p <= b), axis=1)
+    sel = np.all((p >= a) & (p <= b), axis=1) & _in_column(p, lo, hi, inset, round_)
     if not sel.any():
         sel = np.ones(len(p), dtype=bool)
     return float(count[sel].mean()), int(sel.sum())

@@ -63,17 +63,18 @@ def _measure(test, engine, grains, params, state, seed) -> list:
     add("n_grains", grains.n, "-")
     add("d_max", grains.d_max, "m")
     inset = float(params["inset"].value)
-    if test == "settle":
+    if test in ("settle", "repose"):
         pos = np.asarray(state["positions"])
         inside = _inside_function(state)
+        round_ = test == "repose"          # the column in the lifted cylinder
         por = central_porosity(inside, state["box_lower"], state["box_upper"], pos, inset,
-                               rng=seed)
+                               rng=seed, round_=round_)
         if por is None:
             raise MechanicsError(engine, test, grains.folder,
                                  f"the settled bed is less than two insets ({inset:.3g} m) "
                                  "high: too few grains for a central region")
         z, n_c = central_coordination(state["grain_contacts"], state["box_lower"],
-                                      state["box_upper"], pos, inset)
+                                      state["box_upper"], pos, inset, round_=round_)
         state["central_region"] = [list(map(float, por[2])), list(map(float, por[3]))]
         add("porosity", por[0], "-")
         add("porosity_stderr", por[1], "-")

@@ -130,7 +130,9 @@ def read_specimen(folder, *, engine: str = "", test: str = "") -> SpecimenGrains
 def default_parameters(test: str, engine: str, grains: SpecimenGrains) -> dict:
     """Every parameter of a run with its reason (``name -> Parameter``)."""
     d = grains.d_max
-    column = max(2.0 * d, (float(np.sum(grains.mass_kg)) / grains.density / 0.6) ** (1 / 3))
+    # the repose test's cylinder: a column about as tall as wide at a solid fraction of 0.6
+    column = max(2.0 * d, (4.0 * float(np.sum(grains.mass_kg)) / grains.density
+                           / (0.6 * math.pi)) ** (1 / 3))
     p = [
         Parameter("density", grains.density, "kg/m^3", "the specimen's (properties.csv mass "
                   "over the exact mesh volume)"),
@@ -145,8 +147,9 @@ def default_parameters(test: str, engine: str, grains: SpecimenGrains) -> dict:
         Parameter("box_width", 3.0 * d if test != "repose" else column, "m",
                   "settle: 3 d_max, so that the central region (inset d_max / 2 from every "
                   "wall) is 2 d_max wide" if test != "repose" else
-                  "repose: the column the box holds before it is lifted, about as tall as "
-                  "wide ((V_grains / 0.6)^(1/3), at least 2 d_max)"),
+                  "repose: the diameter D of the cylinder the column stands in before it is "
+                  "lifted, about as tall as wide (pi D^3 / 4 = V_grains / 0.6, at least "
+                  "2 d_max)"),
         Parameter("inset", 0.5 * d, "m", "the central region keeps this distance from the walls, "
                   "the floor and the bed's top: the layer ordered by a flat wall is about half "
                   "a grain thick"),
@@ -168,6 +171,11 @@ def default_parameters(test: str, engine: str, grains: SpecimenGrains) -> dict:
             Parameter("shear_speed", 0.05, "m/s", "quasi-static: a grain moves 1/20 of its "
                       "size in the time it takes to fall its size under gravity"),
         ]
+    if engine == "liggghts" and test == "repose":
+        p.append(Parameter("lift_speed", 0.1, "m/s", "the cylinder rises slowly against a "
+                           "grain's free-fall speed sqrt(g d50) (about 0.7 m/s at d50 = 50 mm), "
+                           "so that the heap forms by grains sliding off its flanks, not by "
+                           "a collapse of the column (the lifted-cylinder test)"))
     if engine == "liggghts":
         p += [
             Parameter("young", 5e7, "Pa", "Hertz contacts soft enough for a time step of ~4e-5 "
@@ -241,7 +249,7 @@ _RANGES = (("friction", 0.0, np.inf, True), ("wall_friction", 0.0, np.inf, True)
            ("restitution", 0.0, 1.0, True), ("dt_fraction", 0.0, 1.0, False),
            ("clump_error", 0.0, 0.99, False), ("ke_stop", 0.0, np.inf, False),
            ("inset", 0.0, np.inf, True), ("max_vertices", 4, 10_000, True),
-           ("theta", 0.5, 1.0, True))
+           ("theta", 0.5, 1.0, True), ("lift_speed", 0.0, np.inf, False))
 
 
 #: Why an engine does not run a test.

@@ -150,7 +150,7 @@ def study_report(path: str | os.PathLike, *, dataset, model, study, generator,
                  heldout=None, harmonics=None, example: dict | None = None,
                  figure_folder: str | os.PathLike, figure_format: str = "png",
                  notes: Sequence[str] = (), sections_after_real: Sequence[Section] = (),
-                 settings: Mapping | None = None, original_meshes: Sequence = (),
+                 sections_last: Sequence[Section] = (), settings: Mapping | None = None, original_meshes: Sequence = (),
                  original_table: Mapping | None = None, radial_table: Mapping | None = None,
                  dem=None, progress=None) -> Path:
     """Draw the figures of a study and write its self-contained HTML report to ``path``.
@@ -180,6 +180,8 @@ def study_report(path: str | os.PathLike, *, dataset, model, study, generator,
         Sentences added to the "Virtual grains" section.
     sections_after_real : sequence of Section
         More sections right after "Real grains" (e.g. the scans of ``grainshape.scan``).
+    sections_last : sequence of Section
+        More sections at the end (e.g. the mechanical tests of ``grainshape.mechanics``).
     settings : mapping, optional
         Extra entries of the settings table.
     original_meshes : sequence of TriangleMesh
@@ -294,6 +296,7 @@ def study_report(path: str | os.PathLike, *, dataset, model, study, generator,
             out_sections.append(Section(title, text=text_of.get(title, ()),
                                         figures=sections.get(title, ()),
                                         tables=tables_of.get(title, ())))
+    out_sections += list(sections_last)
     viewer = {"real": [radial_mesh(dataset.radii[i], dataset.directions, name=dataset.names[i])
                        for i in range(min(4, len(dataset.names)))],
               "generated": list(generated_meshes[:4])}
