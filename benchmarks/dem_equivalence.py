@@ -105,8 +105,8 @@ def make_specimen(cache: Path, name: str, seed: int, mass: float, analysis: Path
 
             open_model_generator(analysis, dict(CALIBRATED_OPTIONS)).save(saved)
         specimen(saved, grading, **common)
-    else:
-        specimen(analysis, grading, options={}, **common)
+    else:                       # the published method, named: the analysis' default is calibrated
+        specimen(analysis, grading, preset="paper", **common)
     return folder
 
 
