@@ -62,28 +62,33 @@ fix cyl all mesh/surface file cylinder.stl type 3
 fix wcyl all {law} mesh n_meshes 1 meshes cyl
 """
 
-_SETTLE = """\
-unfix ins
-run {fall}
-# the chunks of the stopping rule skip the set-up of a run (nothing changes between them; the
-# set-up of 300 templates costs LIGGGHTS seconds a run)
-variable a loop {chunks}
-label settle
-run {chunk} pre no post no
-if "${{ke}} < {ke_stop!r}" then "jump SELF settled"
-next a
-jump SELF settle
-print "GRAINSHAPE NOT AT REST after {max_time!r} s (settle)"
-jump SELF finish
-label settled
+def _loop(var: str, label: str, done: str, condition: str, chunks, timeout: str = "") -> str:
+    """Chunks of ``{chunk}`` steps until ``condition`` (a LIGGGHTS ``if`` test), at most
+    ``chunks`` of them, then on at ``label done``; ``timeout``: what runs when the chunks are
+    spent first. The chunks skip the set-up of a run (nothing changes between them; the set-up
+    of 300 templates costs LIGGGHTS seconds a run)."""
+    return (f"variable {var} loop {chunks}\nlabel {label}\nrun {{chunk}} pre no post no\n"
+            f'if "{condition}" then "jump SELF {done}"\nnext {var}\njump SELF {label}\n'
+            f"{timeout}label {done}\n")
+
+
+def _not_at_rest(stage: str) -> str:
+    return (f'print "GRAINSHAPE NOT AT REST after {{max_time!r}} s ({stage})"\n'
+            "jump SELF finish\n")
+
+
+_SETTLE = ("unfix ins\nrun {fall}\n"
+           + _loop("a", "settle", "settled", "${{ke}} < {ke_stop!r}", "{chunks}",
+                   _not_at_rest("settle"))
+           + """\
 print "GRAINSHAPE AT REST settle step ${{st}}"
 write_dump all custom settled.dump id id_multisphere x y z radius mass modify format {fmt}
 dump contacts all local 1 contacts.dump c_cc[1] c_cc[2]
 run 0
 undump contacts
-"""
+""")
 
-_LIFT = """\
+_LIFT = ("""\
 # the cylinder is lifted slowly until its bottom edge is above every grain, then removed
 compute zmax all reduce max z
 thermo_style custom step atoms c_ke c_zmax
@@ -93,30 +98,17 @@ variable lifted equal {lift_speed!r}*(step-${{s0}})*{dt!r}
 variable clear equal c_zmax+{r_max!r}
 fix lift all move/mesh mesh cyl linear 0.0 0.0 {lift_speed!r}
 run 1
-variable c loop {lift_chunks}
-label lifting
-run {chunk} pre no post no
-if "${{lifted}} > ${{clear}}" then "jump SELF lifted"
-next c
-jump SELF lifting
-label lifted
+""" + _loop("c", "lifting", "lifted", "${{lifted}} > ${{clear}}", "{lift_chunks}") + """\
 print "GRAINSHAPE LIFTED by ${{lifted}} m at step ${{st}}"
 unfix lift
 unfix wcyl
 unfix cyl
 run 1
-variable b loop {chunks}
-label runout
-run {chunk} pre no post no
-if "${{ke}} < {ke_stop!r}" then "jump SELF heap"
-next b
-jump SELF runout
-print "GRAINSHAPE NOT AT REST after {max_time!r} s (repose)"
-jump SELF finish
-label heap
+""" + _loop("b", "runout", "heap", "${{ke}} < {ke_stop!r}", "{chunks}", _not_at_rest("repose"))
+         + """\
 print "GRAINSHAPE AT REST repose step ${{st}}"
 write_dump all custom final.dump id id_multisphere x y z radius mass modify format {fmt}
-"""
+""")
 
 _TAIL = """\
 label finish
