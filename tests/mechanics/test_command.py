@@ -83,3 +83,13 @@ def test_mechanics_refuses_a_malformed_parameter(real_specimen, tmp_path, capsys
                  "--param", "friction=-1", "--output", str(out)])
     err = capsys.readouterr().err
     assert code in (1, 2) and "friction" in err and not out.exists()
+
+
+@pytest.mark.parametrize("value", ["0", "-0.1", "nan"])
+def test_mechanics_refuses_a_cylinder_that_does_not_rise(real_specimen, tmp_path, capsys, value):
+    out = tmp_path / "out"
+    code = main(["mechanics", str(real_specimen), "--test", "repose", "--engine", "liggghts",
+                 "--param", f"lift_speed={value}", "--output", str(out)])
+    err = capsys.readouterr().err
+    assert code in (1, 2) and "lift_speed must be > 0" in err and "liggghts repose" in err
+    assert "Traceback" not in err and not out.exists()
