@@ -7,17 +7,23 @@ free of self-intersections by construction, whatever the shape; the seeds fix ev
 
 Families (``MATERIALS``; L >= I >= S the axes of the grain's own ellipsoid, ``s`` its scale):
 
-* ``crushed`` -- flat and elongated crushed-rock-like grains with facets: an ellipsoid of axes
-  ``(1, I/L, I/L * S/I)``, ``I/L ~ U(0.40, 0.65)``, ``S/I ~ U(0.35, 0.60)``, cut by 10 - 22
-  planes of random normal (uniform on the sphere) at ``U(0.72, 0.95)`` of the ellipsoid's
-  support distance (the solid is the ellipsoid intersected with the half-spaces: flat facets,
-  sharp edges), then 2 - 5 mild dents (radius factor ``1 - h exp(-(angle / w)^2)``, ``h ~
-  U(0.08, 0.20)``, ``w ~ U(0.3, 0.6)`` rad): 60 grains;
-* ``gravel`` -- smooth rounded gravel: an ellipsoid of ``I/L ~ U(0.60, 0.90)``, ``S/I ~ U(0.55,
-  0.85)`` times ``exp(P(u))``, ``P`` a random polynomial of degree <= 4 in the coordinates of
-  ``u`` (spherical harmonics of degree <= 4) of zero mean and standard deviation ``U(0.06,
-  0.14)`` over the sphere, times 4 - 10 smooth bumps and dents (``h ~ N(0, 0.06)``, ``w ~
-  U(0.25, 0.5)``): 50 grains;
+* ``crushed`` -- flat and elongated crushed rock with facets and re-entrant edges, concave like
+  real crushed aggregate (convexity about 0.87 - 0.95): 2 - 3 faceted slabs of one flat
+  ellipsoid's shape, axes ``(1, I/L, I/L * S/I)``, ``I/L ~ U(0.35, 0.55)``, ``S/I ~ U(0.45,
+  0.70)`` (the second and third scaled by ``U(0.75, 1)``, turned about the short axis by
+  ``+-U(0.35, 0.8)`` rad and shifted in its plane by ``U(-0.6, 0.6)`` of the axes), each cut by
+  8 - 15 planes of random normal at ``U(0.70, 0.92)`` of its support distance; their union
+  (where the slabs cross: re-entrant edges) then gets 3 - 6 conical notches (radius factor ``1 -
+  h max(0, 1 - angle / w)``, ``h ~ U(0.2, 0.4)``, ``w ~ U(0.3, 0.6)`` rad: chipped, faceted
+  hollows): 60 grains;
+* ``gravel`` -- smooth rounded gravel with dimples (convexity about 0.86 - 0.95, like real
+  rounded gravel): the smooth union ``(r_1^8 + r_2^8)^(1/8)`` of an ellipsoid of ``I/L ~
+  U(0.60, 0.90)``, ``S/I ~ U(0.55, 0.85)`` and a second lobe of its shape scaled by ``U(0.7,
+  0.95)``, in a random orientation, centred at 0.85 of its own size from the origin towards a
+  random direction (or nearer), times ``exp(P(u))``, ``P`` a random polynomial of degree <= 4 in
+  the coordinates of ``u`` (spherical harmonics of degree <= 4) of zero mean and standard
+  deviation ``U(0.06, 0.14)`` over the sphere, times 5 - 8 smooth dents (radius factor ``1 - h
+  exp(-(angle / w)^2)``, ``h ~ U(0.25, 0.4)``, ``w ~ U(0.35, 0.6)`` rad): 50 grains;
 * ``angular`` -- very angular fragments with re-entrant corners: the union of 2 - 3 convex
   polyhedra, each an ellipsoid of ``I/L ~ U(0.45, 0.85)``, ``S/I ~ U(0.45, 0.85)`` in a random
   orientation, centred ``U(0, 0.25) S`` from the origin, cut by 7 - 12 planes at ``U(0.55, 0.85)``
@@ -26,7 +32,19 @@ Families (``MATERIALS``; L >= I >= S the axes of the grain's own ellipsoid, ``s`
   star-shaped, of radius the largest of theirs): 40 grains.
 
 Sizes: every grain is scaled to a mean vertex radius ``exp(N(log 5, 0.2))`` (length unit "cm",
-like the embedded stones' mean radius of about 4.8). ``materials()`` returns ``{name: [TriangleMesh, ...]}``;
+like the embedded stones' mean radius of about 4.8). Medians [10 %, 90 % quantiles] of the
+exact descriptors (tests/datasets/test_materials.py checks the medians against the stones'):
+
+==========  =====================  =====================  =====================  =====================
+material    elongation I/L         flatness S/I           sphericity             convexity
+==========  =====================  =====================  =====================  =====================
+stones      0.689                  0.571                  0.779                  0.878
+crushed     0.587 [0.493, 0.677]   0.483 [0.391, 0.584]   0.762 [0.698, 0.799]   0.911 [0.873, 0.945]
+gravel      0.806 [0.654, 0.914]   0.809 [0.670, 0.906]   0.871 [0.830, 0.913]   0.918 [0.855, 0.948]
+angular     0.819 [0.743, 0.963]   0.831 [0.690, 0.944]   0.833 [0.795, 0.875]   0.862 [0.802, 0.930]
+==========  =====================  =====================  =====================  =====================
+
+``materials()`` returns ``{name: [TriangleMesh, ...]}``;
 ``write_stl(folder)`` writes the three sets as STL files (``crushed/crushed_000.stl``, ...).
 """
 
@@ -94,13 +112,48 @@ def _cut(u: np.ndarray, r: np.ndarray, normals: np.ndarray, dist: np.ndarray) ->
     return np.minimum(r, t.min(axis=1))
 
 
+def _inside(centre: np.ndarray, axes: np.ndarray, rot: np.ndarray, most: float) -> np.ndarray:
+    """``centre`` moved towards the origin until the origin is at most ``most`` (< 1) of the way
+    to the surface of the ellipsoid ``rot @ diag(axes)`` centred there (the origin inside)."""
+    reach = np.linalg.norm((centre @ rot) / axes)
+    return centre * most / reach if reach > most else centre
+
+
+def _turn(rot: np.ndarray, angle: float) -> np.ndarray:
+    """``rot`` turned by ``angle`` about its third (short) axis."""
+    c, s = np.cos(angle), np.sin(angle)
+    return rot @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _notches(u: np.ndarray, rng, n: int, depth: tuple[float, float],
+             width: tuple[float, float]) -> np.ndarray:
+    """Factor ``prod_j (1 - h_j max(0, 1 - angle to c_j / w_j))`` of ``n`` conical notches of
+    random centre ``c_j``, depth ``h_j ~ U(depth)`` and width ``w_j ~ U(width)``."""
+    f = np.ones(len(u))
+    for c in _unit_vectors(rng, n):
+        ang = np.arccos(np.clip(u @ c, -1, 1))
+        f *= 1.0 - rng.uniform(*depth) * np.clip(1.0 - ang / rng.uniform(*width), 0.0, None)
+    return f
+
+
 def _crushed(u, rng) -> np.ndarray:
-    axes = _axes(rng, (0.40, 0.65), (0.35, 0.60))
+    axes = _axes(rng, (0.35, 0.55), (0.45, 0.70))
     rot = _rotation(rng)
-    r = _ellipsoid_radius(u, axes, rot)
-    n = _unit_vectors(rng, int(rng.integers(10, 23)))
-    r = _cut(u, r, n, rng.uniform(0.72, 0.95, len(n)) * _support(n, axes, rot))
-    return r * _caps(u, rng, int(rng.integers(2, 6)), -rng.uniform(0.08, 0.20, 5), (0.3, 0.6))
+    r = np.zeros(len(u))
+    for k in range(int(rng.integers(2, 4))):
+        if k == 0:
+            a, rk, centre = axes, rot, np.zeros(3)
+        else:
+            a = axes * rng.uniform(0.75, 1.0)
+            rk = _turn(rot, rng.choice([-1.0, 1.0]) * rng.uniform(0.35, 0.8))
+            shift = rot @ (np.r_[rng.uniform(-0.6, 0.6, 2), 0.0] * axes)
+            centre = _inside(shift, a, rk, 0.8)
+        slab = _ellipsoid_radius(u, a, rk, centre)
+        n = _unit_vectors(rng, int(rng.integers(8, 16)))
+        d = rng.uniform(0.70, 0.92, len(n)) * _support(n, a, rk) + n @ centre
+        keep = d > 0.05 * axes[2]          # planes that leave the origin well inside
+        r = np.maximum(r, _cut(u, slab, n[keep], d[keep]))
+    return r * _notches(u, rng, int(rng.integers(3, 7)), (0.2, 0.4), (0.3, 0.6))
 
 
 def _caps(u: np.ndarray, rng, n: int, heights: np.ndarray, width: tuple[float, float]):
@@ -123,11 +176,16 @@ def _monomials(u: np.ndarray, degree: int) -> np.ndarray:
 def _gravel(u, rng) -> np.ndarray:
     axes = _axes(rng, (0.60, 0.90), (0.55, 0.85))
     r = _ellipsoid_radius(u, axes, _rotation(rng))
+    lobe_axes = axes * rng.uniform(0.7, 0.95)
+    lobe_rot = _rotation(rng)
+    centre = _inside(_unit_vectors(rng, 1)[0] * axes, lobe_axes, lobe_rot, 0.85)
+    lobe = _ellipsoid_radius(u, lobe_axes, lobe_rot, centre)
+    r = (r ** 8 + lobe ** 8) ** 0.125     # smooth union: no edge where the lobes meet
     basis = _monomials(u, 4)
     p = basis @ rng.normal(size=basis.shape[1])
     p = (p - p.mean()) / p.std() * rng.uniform(0.06, 0.14)
-    return r * np.exp(p) * _caps(u, rng, int(rng.integers(4, 11)), rng.normal(0, 0.06, 10),
-                                 (0.25, 0.5))
+    return r * np.exp(p) * _caps(u, rng, int(rng.integers(5, 9)), -rng.uniform(0.25, 0.4, 8),
+                                 (0.35, 0.6))
 
 
 def _angular(u, rng) -> np.ndarray:

@@ -21,6 +21,7 @@ Usage::
 
     nice .venv/bin/python benchmarks/materials.py --stones-10000   # every material, ~50 min
     nice .venv/bin/python benchmarks/materials.py --only gravel
+    nice .venv/bin/python benchmarks/materials.py --candidate transform=log,calibrate=seven
 
 Every intermediate result (datasets, generated descriptors, selections) is cached in ``--cache``
 (default /tmp/grainshape-materials), keyed by the material, the generator options and the
@@ -71,6 +72,27 @@ def _calibration_source() -> str:
     return hashlib.sha1(Path(cal.__file__).read_bytes()).hexdigest()[:12]
 
 
+def _materials_source(name: str) -> str:
+    """The source of the synthetic families (a change of them re-analyses their grains)."""
+    if name == "stones":
+        return "embedded"
+    return hashlib.sha1((Path(__file__).parent / "_materials.py").read_bytes()).hexdigest()[:12]
+
+
+def parse_candidate(text: str) -> dict:
+    """Generator options from ``"transform=log,calibrate=seven"`` (``calibrate``: ``seven`` or
+    descriptors joined by ``+``; ``energy`` a float, ``n_modes`` an int)."""
+    options = {}
+    for item in filter(None, text.split(",")):
+        key, sep, value = item.partition("=")
+        if not sep:
+            raise SystemExit(f"--candidate {text!r}: {item!r} is not KEY=VALUE")
+        options[key] = (int(value) if key == "n_modes" else float(value) if key == "energy"
+                        else (SEVEN if value == "seven" else tuple(value.split("+")))
+                        if key == "calibrate" else value)
+    return options
+
+
 def meshes(name: str) -> list:
     if name == "stones":
         from grainshape.datasets import stones
@@ -85,7 +107,7 @@ def dataset(cache: Cache, name: str):
     """The analysed grains (``grainshape analyze`` at its defaults)."""
     from grainshape.radial import build_dataset
 
-    return cache.get(f"dataset {name} 500 two-stage",
+    return cache.get(f"dataset {name} {_materials_source(name)} 500 two-stage",
                      lambda: build_dataset(meshes(name), directions=500, path="two-stage"))
 
 
@@ -100,14 +122,23 @@ def _ks(props: dict, table: dict) -> dict:
     return out
 
 
-def selection(cache: Cache, name: str, repeats: int):
+def selection(cache: Cache, name: str, repeats: int, extra=()):
     """``select_generator`` as ``--preset auto`` runs it (3 folds, 300 grains, seed 0), with
-    ``repeats`` random splits; the default is one of its candidates."""
-    from grainshape.validate import select_generator
+    ``repeats`` random splits, on its candidates and the ``extra`` ones (the splits and every
+    candidate's score do not depend on the others: ``--preset auto``'s pick is the best of
+    ``AUTO_CANDIDATES``); the default is one of them."""
+    from grainshape.validate import AUTO_CANDIDATES, select_generator
 
     ds = dataset(cache, name)
-    return cache.get(f"selection {name} {repeats} {_calibration_source()}",
-                     lambda: select_generator(ds, repeats=repeats, rng=0).to_dict())
+    candidates = list(AUTO_CANDIDATES) + [c for c in extra if c not in AUTO_CANDIDATES]
+
+    def compute():
+        return select_generator(ds, candidates=candidates, repeats=repeats, rng=0).to_dict()
+
+    key = f"selection {name} {_materials_source(name)} {repeats} {_calibration_source()}"
+    if len(candidates) > len(AUTO_CANDIDATES):
+        key += f" {[sorted(c.items()) for c in candidates[len(AUTO_CANDIDATES):]]}"
+    return cache.get(key, compute)
 
 
 def generated(cache: Cache, name: str, label: str, options: dict, n: int, seed: int) -> dict:
@@ -118,7 +149,8 @@ def generated(cache: Cache, name: str, label: str, options: dict, n: int, seed: 
     from grainshape.geometry import radial_properties
     from grainshape.pod import ShapeModel
 
-    key = f"gen {name} {label} {sorted(options.items())} {n} {seed} {_calibration_source()}"
+    key = (f"gen {name} {_materials_source(name)} {label} {sorted(options.items())} {n} {seed} "
+           f"{_calibration_source()}")
 
     def compute():
         ds = dataset(cache, name)
@@ -145,8 +177,20 @@ def generated(cache: Cache, name: str, label: str, options: dict, n: int, seed: 
     return cache.get(key, compute)
 
 
+def _row(sel: dict, options: dict) -> dict:
+    """The selection's row of the generator ``options``."""
+    return next(r for r in sel["rows"] if _same(r["options"], options))
+
+
+def _same(a: dict, b: dict) -> bool:
+    norm = [{k: tuple(v) if isinstance(v, list | tuple) else v for k, v in o.items()}
+            for o in (a, b)]
+    return norm[0] == norm[1]
+
+
 def main(argv=None) -> int:
     from grainshape.generate import CALIBRATED_OPTIONS
+    from grainshape.validate import AUTO_CANDIDATES
 
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--only", action="append", choices=MATERIAL_NAMES,
@@ -154,6 +198,9 @@ def main(argv=None) -> int:
     p.add_argument("--repeats", type=int, default=1, help="random 3-fold splits held out")
     p.add_argument("--stones-10000", action="store_true",
                    help="also 10,000 grains of the default on the stones")
+    p.add_argument("--candidate", action="append", default=[], type=parse_candidate,
+                   metavar="KEY=VALUE,...", help="also measure these generator options (e.g. "
+                   "transform=log,calibrate=seven): 1000 grains and held out (repeatable)")
     p.add_argument("--cache", default="/tmp/grainshape-materials")
     args = p.parse_args(argv)
     cache = Cache(Path(args.cache))
@@ -162,27 +209,26 @@ def main(argv=None) -> int:
     for name in names:
         ds = dataset(cache, name)
         t0 = time.perf_counter()
-        sel = selection(cache, name, args.repeats)
+        sel = selection(cache, name, args.repeats, [dict(CALIBRATED_OPTIONS), *args.candidate])
         t_sel = time.perf_counter() - t0
+        auto = min(sel["rows"][:len(AUTO_CANDIDATES)], key=lambda r: r["score"])
+        by = {row["name"]: row for row in sel["rows"]}
         runs = [("default", dict(CALIBRATED_OPTIONS), 1000, 1), ("paper", {}, 1000, 1),
-                (f"auto: {sel['name']}", dict(sel["options"]), 1000, 1)]
+                (f"auto: {auto['name']}", dict(auto["options"]), 1000, 1)]
+        runs += [(f"candidate: {_row(sel, c)['name']}", c, 1000, 1) for c in args.candidate]
         if name == "stones" and args.stones_10000:
             runs.append(("default", dict(CALIBRATED_OPTIONS), 10000, 2))
         for label, opts, n, seed in runs:
             r = generated(cache, name, label.split(":")[0], opts, n, seed)
             rows.append((name, len(ds.radii), label, n, r))
             print(name, label, n, f"{r['total_s']:.0f} s", flush=True)
-        by = {row["name"]: row for row in sel["rows"]}
         oracle = np.asarray(sel["oracle"]["fold_scores"])
         spread = float(np.std(oracle, ddof=1) / np.sqrt(len(oracle)))
-        default_name = next(r["name"] for r in sel["rows"] if r["options"] == CALIBRATED_OPTIONS
-                            or (r["options"].get("calibrate") and
-                                tuple(r["options"]["calibrate"]) ==
-                                tuple(CALIBRATED_OPTIONS["calibrate"]) and
-                                r["options"].get("normalize") and "energy" not in r["options"]))
         best = min(sel["rows"], key=lambda r: r["score"])
-        held.append((name, by[default_name]["score"], by["paper"]["score"], best["name"],
-                     best["score"], float(oracle.mean()), spread, len(oracle), t_sel))
+        held.append((name, _row(sel, CALIBRATED_OPTIONS)["score"], by["paper"]["score"],
+                     best["name"], best["score"], float(oracle.mean()), spread, len(oracle),
+                     t_sel, [(_row(sel, c)["name"], _row(sel, c)["score"])
+                             for c in args.candidate]))
     print()
     print("KS p against the material's own grains (exact descriptors of its meshes), generated "
           "grains measured on their radial meshes; passes: p >= 0.05 of 7; acceptance of the "
@@ -201,11 +247,14 @@ def main(argv=None) -> int:
           "the parts of the worst descriptor's KS D (lower is better); oracle: the training "
           "grains resampled, +- its standard error over the parts")
     print("| material | default | paper | best candidate | best | oracle | default - best | "
-          "at the best (<= oracle s.e.) |")
-    print("|---|---|---|---|---|---|---|---|")
-    for name, d, pa, bname, b, o, s, _parts, _ in held:
+          "at the best (<= oracle s.e.) | time |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for name, d, pa, bname, b, o, s, _parts, t_sel, _ in held:
         print(f"| {name} | {d:.3f} | {pa:.3f} | {bname} | {b:.3f} | {o:.3f} +- {s:.3f} | "
-              f"{d - b:+.3f} | {'yes' if d - b <= s else 'no'} |")
+              f"{d - b:+.3f} | {'yes' if d - b <= s else 'no'} | {t_sel:.0f} s |")
+    for name, *_rest, extra in held:
+        for cname, score in extra:
+            print(f"held out, {name}, candidate {cname}: {score:.3f}")
     return 0
 
 

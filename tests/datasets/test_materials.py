@@ -58,11 +58,14 @@ def test_descriptors_agree_with_trimesh_and_differ_from_the_stones(grains):
     s = descriptors(stones()).table()
     stone = {k: float(np.median(s[k])) for k in ("elongation", "flatness", "sphericity",
                                                  "convexity")}
-    # crushed: flatter and more elongated than the stones; gravel: smoother and rounder;
-    # angular: less convex than either (re-entrant corners)
-    assert medians["crushed"]["flatness"] < stone["flatness"] - 0.02
+    # crushed: flatter and more elongated than the stones, and concave like real crushed rock;
+    # gravel: rounder than the stones, smooth but dimpled; angular: the least convex
+    assert medians["crushed"]["flatness"] < stone["flatness"] - 0.05
     assert medians["crushed"]["elongation"] < stone["elongation"] - 0.05
-    assert medians["gravel"]["sphericity"] > stone["sphericity"] + 0.1
-    assert medians["gravel"]["convexity"] > stone["convexity"] + 0.05
-    assert medians["angular"]["convexity"] < medians["crushed"]["convexity"] - 0.05
-    assert medians["angular"]["convexity"] < medians["gravel"]["convexity"] - 0.05
+    assert 0.87 < medians["crushed"]["convexity"] < 0.94
+    assert medians["gravel"]["sphericity"] > stone["sphericity"] + 0.05
+    assert medians["gravel"]["elongation"] > stone["elongation"] + 0.05
+    assert 0.88 < medians["gravel"]["convexity"] < 0.95
+    assert medians["angular"]["convexity"] < medians["crushed"]["convexity"] - 0.03
+    assert medians["angular"]["convexity"] < medians["gravel"]["convexity"] - 0.03
+    assert medians["angular"]["convexity"] < stone["convexity"]
