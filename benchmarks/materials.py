@@ -11,15 +11,17 @@ the grains are analysed as ``grainshape analyze`` does (500 directions, two-stag
   options) -- each measured on its radial mesh and compared with the material's own grains
   (exact descriptors of the meshes): KS p of the seven descriptors, and how many pass
   (p >= 0.05);
-* **held out**: ``select_generator`` with ``--repeats`` random 3-fold splits (default 1, as
-  ``--preset auto`` runs: 3 held-out thirds), 300 generated grains per part, score = mean over the parts of the worst
-  descriptor's KS D; the default, the published method, the best candidate and the oracle (the
-  training grains' own descriptors resampled: a perfect copy of them), with the oracle's spread
-  (standard deviation of its part scores over the square root of the number of parts).
+* **held out**: ``select_generator`` with ``--repeats`` random 3-fold splits (default 3: 9
+  held-out parts; ``--preset auto`` runs 1), 300 generated grains per part, score = mean over
+  the parts of the worst descriptor's KS D; the default, the published method, the best
+  candidate and the oracle (the training grains' own descriptors resampled: a perfect copy of
+  them), with the oracle's spread (standard deviation of its part scores over the square root
+  of the number of parts) and the standard error of the paired difference default - best over
+  the parts.
 
 Usage::
 
-    nice .venv/bin/python benchmarks/materials.py --stones-10000   # every material, ~50 min
+    nice .venv/bin/python benchmarks/materials.py --stones-10000   # every material
     nice .venv/bin/python benchmarks/materials.py --only gravel
     nice .venv/bin/python benchmarks/materials.py --candidate transform=log,calibrate=seven
 
@@ -195,7 +197,9 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--only", action="append", choices=MATERIAL_NAMES,
                    help="a material (repeatable; default all)")
-    p.add_argument("--repeats", type=int, default=1, help="random 3-fold splits held out")
+    p.add_argument("--repeats", type=int, default=3, help="random 3-fold splits held out "
+                   "(3: 9 held-out parts; one split of 40 - 60 grains is noisier than the "
+                   "differences between the calibrated candidates)")
     p.add_argument("--stones-10000", action="store_true",
                    help="also 10,000 grains of the default on the stones")
     p.add_argument("--candidate", action="append", default=[], type=parse_candidate,
@@ -225,10 +229,13 @@ def main(argv=None) -> int:
         oracle = np.asarray(sel["oracle"]["fold_scores"])
         spread = float(np.std(oracle, ddof=1) / np.sqrt(len(oracle)))
         best = min(sel["rows"], key=lambda r: r["score"])
+        diff = (np.asarray(_row(sel, CALIBRATED_OPTIONS)["fold_scores"])
+                - np.asarray(best["fold_scores"]))
+        paired = float(np.std(diff, ddof=1) / np.sqrt(len(diff))) if diff.any() else 0.0
         held.append((name, _row(sel, CALIBRATED_OPTIONS)["score"], by["paper"]["score"],
                      best["name"], best["score"], float(oracle.mean()), spread, len(oracle),
-                     t_sel, [(_row(sel, c)["name"], _row(sel, c)["score"])
-                             for c in args.candidate]))
+                     t_sel, paired, [(_row(sel, c)["name"], _row(sel, c)["score"])
+                                     for c in args.candidate]))
     print()
     print("KS p against the material's own grains (exact descriptors of its meshes), generated "
           "grains measured on their radial meshes; passes: p >= 0.05 of 7; acceptance of the "
@@ -246,12 +253,12 @@ def main(argv=None) -> int:
     print(f"Held out: {args.repeats} x 3 folds, 300 generated grains per part; score = mean over "
           "the parts of the worst descriptor's KS D (lower is better); oracle: the training "
           "grains resampled, +- its standard error over the parts")
-    print("| material | default | paper | best candidate | best | oracle | default - best | "
-          "at the best (<= oracle s.e.) | time |")
+    print("| material | default | paper | best candidate | best | oracle | default - best "
+          "(paired s.e.) | at the best (<= oracle s.e.) | time |")
     print("|---|---|---|---|---|---|---|---|---|")
-    for name, d, pa, bname, b, o, s, _parts, t_sel, _ in held:
+    for name, d, pa, bname, b, o, s, _parts, t_sel, paired, _ in held:
         print(f"| {name} | {d:.3f} | {pa:.3f} | {bname} | {b:.3f} | {o:.3f} +- {s:.3f} | "
-              f"{d - b:+.3f} | {'yes' if d - b <= s else 'no'} | {t_sel:.0f} s |")
+              f"{d - b:+.3f} ({paired:.3f}) | {'yes' if d - b <= s else 'no'} | {t_sel:.0f} s |")
     for name, *_rest, extra in held:
         for cname, score in extra:
             print(f"held out, {name}, candidate {cname}: {score:.3f}")
