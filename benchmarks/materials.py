@@ -135,7 +135,9 @@ def selection(cache: Cache, name: str, repeats: int, extra=()):
     candidates = list(AUTO_CANDIDATES) + [c for c in extra if c not in AUTO_CANDIDATES]
 
     def compute():
-        return select_generator(ds, candidates=candidates, repeats=repeats, rng=0).to_dict()
+        t0 = time.perf_counter()
+        out = select_generator(ds, candidates=candidates, repeats=repeats, rng=0).to_dict()
+        return {**out, "seconds": time.perf_counter() - t0}
 
     key = f"selection {name} {_materials_source(name)} {repeats} {_calibration_source()}"
     if len(candidates) > len(AUTO_CANDIDATES):
@@ -179,6 +181,11 @@ def generated(cache: Cache, name: str, label: str, options: dict, n: int, seed: 
     return cache.get(key, compute)
 
 
+def _short(name: str) -> str:
+    """A candidate's name with the seven calibrated descriptors said in a word."""
+    return name.replace(f"calibrate={'+'.join(SEVEN)}", "calibrated (seven)")
+
+
 def _row(sel: dict, options: dict) -> dict:
     """The selection's row of the generator ``options``."""
     return next(r for r in sel["rows"] if _same(r["options"], options))
@@ -214,7 +221,8 @@ def main(argv=None) -> int:
         ds = dataset(cache, name)
         t0 = time.perf_counter()
         sel = selection(cache, name, args.repeats, [dict(CALIBRATED_OPTIONS), *args.candidate])
-        t_sel = time.perf_counter() - t0
+        t_sel = sel.get("seconds", time.perf_counter() - t0)
+        sel["rows"] = [{**r, "name": _short(r["name"])} for r in sel["rows"]]
         auto = min(sel["rows"][:len(AUTO_CANDIDATES)], key=lambda r: r["score"])
         by = {row["name"]: row for row in sel["rows"]}
         runs = [("default", dict(CALIBRATED_OPTIONS), 1000, 1), ("paper", {}, 1000, 1),
