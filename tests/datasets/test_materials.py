@@ -69,3 +69,22 @@ def test_descriptors_agree_with_trimesh_and_differ_from_the_stones(grains):
     assert medians["angular"]["convexity"] < medians["crushed"]["convexity"] - 0.03
     assert medians["angular"]["convexity"] < medians["gravel"]["convexity"] - 0.03
     assert medians["angular"]["convexity"] < stone["convexity"]
+
+
+def test_crushed_is_faceted_gravel_smooth_both_concave(grains):
+    # trimesh's dihedral angles between adjacent triangles: flat facets are coplanar neighbours
+    # (< 1 degree), edges sharp ones (> 20 degrees); concave: volume / convex hull volume
+    def edges(m):
+        t = trimesh.Trimesh(m.vertices, m.faces, process=False)
+        a = t.face_adjacency_angles
+        return (np.mean(a < np.radians(1)), np.mean(a > np.radians(20)),
+                t.volume / t.convex_hull.volume)
+
+    crushed = np.array([edges(m) for m in grains["crushed"]])
+    gravel = np.array([edges(m) for m in grains["gravel"]])
+    assert np.all(crushed[:, 0] > 0.25) and np.all(crushed[:, 1] > 0.03)     # facets, edges
+    assert np.all(gravel[:, 0] < 0.25) and np.median(gravel[:, 1]) < 0.01     # smooth
+    # concave: nine grains in ten below 0.96 (the nearly convex faceted grains that real
+    # crushed rock is not have 0.976 - 0.990); none below 0.78 (no unrealistic crescent)
+    for conv in (crushed[:, 2], gravel[:, 2]):
+        assert np.quantile(conv, 0.9) < 0.96 and conv.min() > 0.78
