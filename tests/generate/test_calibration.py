@@ -205,3 +205,31 @@ def test_files_without_a_method_are_the_kernel_calibration():
     np.testing.assert_array_equal(back.probability(x), tilt.probability(x))
     with pytest.raises(ParameterError, match="method"):
         DescriptorCalibration(("a", "b"), ref, pil, method="nearest")
+
+
+def _worst_ks(x, y):
+    return max(ks_2samp(x[:, j], y[:, j]).statistic for j in range(x.shape[1]))
+
+
+@pytest.mark.parametrize("grains", [10, 20])
+def test_few_reference_grains_are_not_over_fitted(grains):
+    # a material of `grains` grains drawn from a known law (three correlated descriptors), the
+    # candidates from another: the calibrated grains are closer to the law (worst KS D against a
+    # large sample of it, mean over seeds) than the uncalibrated ones, and no further from it than
+    # the few grains the calibration saw -- it follows their smoothed law, not their quirks, so
+    # the calibration needs no fallback for few grains
+    cov = np.array([[1.0, 0.6, 0.3], [0.6, 1.0, 0.5], [0.3, 0.5, 1.0]])
+    mean, sd = np.array([0.5, -0.4, 0.3]), np.array([0.7, 1.2, 0.8])
+    scores = []
+    for seed in range(5):
+        rng = np.random.default_rng(seed)
+        reference = rng.multivariate_normal(mean, cov * np.outer(sd, sd), grains)
+        pilot = rng.multivariate_normal(np.zeros(3), cov, 8000)
+        candidates = rng.multivariate_normal(np.zeros(3), cov, 40000)
+        law = rng.multivariate_normal(mean, cov * np.outer(sd, sd), 2000)
+        kept = _kept(DescriptorCalibration("abc", reference, pilot), candidates, seed)[:1000]
+        assert len(kept) == 1000
+        scores.append([_worst_ks(x, law) for x in (candidates[:1000], kept, reference)])
+    uncalibrated, calibrated, seen = np.mean(scores, axis=0)
+    assert calibrated < uncalibrated - 0.04
+    assert calibrated < seen
