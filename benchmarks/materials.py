@@ -1,7 +1,7 @@
 """The whole chain on materials unlike the embedded stones: does the default generator hold?
 
 For each material -- the 132 embedded stones and the three synthetic families of
-``benchmarks/_materials.py`` (flat elongated crushed rock, smooth gravel, angular fragments) --
+``benchmarks/_materials.py`` (concave: faceted crushed rock, dimpled gravel, angular fragments) --
 the grains are analysed as ``grainshape analyze`` does (500 directions, two-stage path:
 ``grainshape.radial.build_dataset``, exact descriptors of the meshes in ``properties``), then:
 
