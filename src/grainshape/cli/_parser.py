@@ -29,6 +29,27 @@ def _examples(text: str) -> str:
     return "examples:\n" + textwrap.indent(textwrap.dedent(text).strip(), "  ")
 
 
+def _command(sub, name: str, *, help: str, examples: str,
+             description: str | None = None) -> argparse.ArgumentParser:
+    """The parser of the subcommand ``name``: its one-line ``help``, ``description`` and the
+    ``examples`` shown after the options."""
+    return sub.add_parser(name, formatter_class=_FORMATTER, help=help, description=description,
+                          epilog=_examples(examples))
+
+
+def _add_output(p: argparse.ArgumentParser, metavar: str = "DIR",
+                help: str = "output folder (required)") -> None:
+    p.add_argument("-o", "--output", metavar=metavar, help=help)
+
+
+def _add_model_argument(p: argparse.ArgumentParser) -> None:
+    p.add_argument("model", metavar="MODEL", help="model.npz, generator.npz, or a folder holding one")
+
+
+def _add_figure_format(p: argparse.ArgumentParser, value: str, help: str) -> None:
+    _opt(p, p, "--figure-format", choices=("png", "svg", "pdf"), value=value, help=help)
+
+
 def _add_common(p: argparse.ArgumentParser, *, output_folder: bool = True) -> None:
     g = p.add_argument_group("general options")
     if output_folder:
@@ -182,72 +203,32 @@ def _add_export_options(p: argparse.ArgumentParser, *, default: str,
                    help="export the convex hull of each grain (volume change reported)")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(
-        prog="grainshape",
-        formatter_class=_FORMATTER,
-        description="Characterize the 3D shape of real grains from their scans (POD of radial "
-                    "functions) and generate statistically equivalent virtual grains for DEM codes.",
-        epilog=_examples("""
-            grainshape demo --output results          # the whole method on the embedded 132 stones
-            grainshape analyze scans/*.stl --output study --unit mm
-            grainshape generate study/model.npz --count 10000 --seed 1 --format yade --output gen
-            grainshape validate study --generated gen --output val
-            grainshape report study --output study/report.html
-        """),
-    )
-    parser.add_argument("--version", action="version", version=f"grainshape {__version__}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-
-    p = sub.add_parser(
-        "analyze", formatter_class=_FORMATTER,
+#: Each subcommand's one-line help, description and examples, in the order of
+#: ``grainshape --help``; its options are added by ``_<name>_arguments``.
+_TEXTS = {
+    "analyze": dict(
         help="scans -> measured, aligned grains -> radial dataset -> shape model",
         description="Read grains (meshes or point clouds), measure them exactly, align them on their "
                     "principal axes, sample their radial function, fit the POD shape model and test "
                     "its reconstructions.",
-        epilog=_examples("""
+        examples="""
             grainshape analyze scans/ --output study
             grainshape analyze 'scans/**/*.ply' --output study --scale 0.1 --unit cm --directions 2000
             grainshape analyze --embedded --output study       # the embedded 132 stones
-        """),
-    )
-    p.add_argument("inputs", nargs="*", metavar="INPUT", help="files, folders or glob patterns")
-    _add_scan_options(p)
-    p.add_argument("--embedded", action="store_true", help="analyze the embedded 132 stones")
-    p.add_argument("-o", "--output", metavar="DIR", help="output folder (required)")
-    _add_analysis_options(p, _D.ANALYZE)
-    p.add_argument("--angularity", action="store_true",
-                   help="also measure the angularity of the original meshes (opt-in "
-                        "descriptor, about 0.05 - 0.3 s a grain; kept in radial_dataset.npz "
-                        "for validate / report --angularity)")
-    _add_common(p)
-
-    p = sub.add_parser(
-        "generate", formatter_class=_FORMATTER,
+        """,
+    ),
+    "generate": dict(
         help="shape model -> N virtual grains in a chosen format",
         description="Fit the statistical model of the POD coefficients (empirical marginals and a "
                     "copula) and sample virtual grains. MODEL is a model.npz or generator.npz file "
                     "(or an analysis folder that holds one).",
-        epilog=_examples("""
+        examples="""
             grainshape generate study/model.npz --count 1000 --seed 7 --output gen --format stl
             grainshape generate study --count 300 --format yade --max-vertices 64 --output dem
             grainshape generate study --count 1000000 --format none --properties basic --calibrate none --output big
-        """),
-    )
-    p.add_argument("model", metavar="MODEL", help="model.npz, generator.npz, or a folder holding one")
-    p.add_argument("-o", "--output", metavar="DIR", help="output folder (required)")
-    _add_generate_options(p, _D.GENERATE)
-    _add_export_options(p, default=_D.GENERATE["fmt"])
-    _opt(p, p, "--properties", choices=("all", "basic"), value=_D.GENERATE["properties"],
-         help="descriptors in properties.csv: 'all' or 'basic' (volume, area, mean radius, "
-              "equivalent diameter, sphericity; no convex hull per grain, far faster for "
-              "10^5-10^6 grains; other columns NaN)")
-    _opt(p, p, "--jobs", type=int, metavar="N", value=_D.GENERATE["jobs"], help="worker processes")
-    p.add_argument("--scheduler", metavar="S", help="'dask' or 'dask:tcp://host:port'")
-    _add_common(p)
-
-    p = sub.add_parser(
-        "validate", formatter_class=_FORMATTER,
+        """,
+    ),
+    "validate": dict(
         help="compare real grains with generated (or reconstructed) ones: KS tests",
         description="Two-sample Kolmogorov-Smirnov tests of surface, volume, mean radius, sphericity, "
                     "elongation, flatness and convexity (and angularity with --angularity). REAL "
@@ -257,16 +238,108 @@ def build_parser() -> argparse.ArgumentParser:
                     "the full validation study of the "
                     "analysis folder's model (sets of 300 to 10,000 grains, held-out check, "
                     "dependence, copula variants).",
-        epilog=_examples("""
+        examples="""
             grainshape validate study --generated gen --output val
             grainshape validate study/properties.csv --generated gen/properties.csv --output val
             grainshape validate study --output val --seed 3     # full study from study/model.npz
             grainshape validate study --generated gen --output val --angularity 500
-        """),
-    )
+        """,
+    ),
+    "export": dict(
+        help="grain files -> DEM formats (YADE, LMGC90), convex hulls, reduced vertex counts",
+        examples="""
+            grainshape export gen/*.stl --format yade --max-vertices 64 --output dem
+            grainshape export scans/ --format lmgc90 --convex --output lmgc
+        """,
+    ),
+    "sieve": dict(
+        help="sieve analysis: sieve size of every grain and the grading curve by mass",
+        description="Sieve size of every grain (the smallest square aperture it passes through, "
+                    "docs/dem.md) and the cumulative percentage by mass passing each sieve. DIR "
+                    "is a folder of grain files (e.g. from generate or specimen) or an analysis "
+                    "folder. Writes OUT/grading.csv (sieve_mm,passing_percent), "
+                    "OUT/sieve_sizes.csv and the semi-log figure OUT/grading.png.",
+        examples="""
+            grainshape sieve gen --output gen_grading
+            grainshape sieve study --output study_grading --sieves 63,90,125,180,250
+        """,
+    ),
+    "specimen": dict(
+        help="a DEM specimen: grains to a grading curve by mass, of a given mass or count",
+        description="Generate grains whose grading curve by mass follows FILE.csv (header "
+                    "sieve_mm,passing_percent) within 1 %% at every sieve, of a total mass (or "
+                    "count) and density, and write them for a DEM code with their rigid-body "
+                    "data. Shapes come from the model, sizes from the grading (docs/dem.md). An "
+                    "impossible curve is refused with the reason and nothing is written.",
+        examples="""
+            grainshape specimen study --grading ballast.csv --mass 50 --density 2700 --format yade --seed 1 --output dem
+            grainshape specimen study/model.npz --grading ballast.csv --count 200 --density 2650 --format clumps --output clumps
+        """,
+    ),
+    "mechanics": dict(
+        help="a mechanical test of a specimen in a DEM engine: settle, repose or shear",
+        description="Run one mechanical test of a specimen folder (from grainshape specimen) in "
+                    "a real DEM engine and write mechanics.csv (test,engine,measure,value,unit,"
+                    "seed), parameters.csv (every material and numerical parameter with its "
+                    "reason), the end state, a figure and the engine's own input and log files "
+                    "(docs/dem.md). settle: porosity and coordination of a central region after "
+                    "deposition in a box; repose: angle of repose of a heap; shear: direct shear "
+                    "at two normal stresses (peak and residual friction angle, dilatancy).",
+        examples="""
+            grainshape specimen study --grading ballast.csv --mass 40 --density 2700 --format none --output spec
+            grainshape mechanics spec --test repose --engine liggghts --seed 1 --output repose
+            grainshape mechanics spec --test settle --engine lmgc90 --output settle --param friction=0.5
+        """,
+    ),
+    "report": dict(
+        help="figures and a self-contained HTML report of an analysis folder",
+        examples="""
+            grainshape report study --output study/report.html
+            grainshape report study --generated gen --figure-format svg
+        """,
+    ),
+    "demo": dict(
+        help="the whole chain on the embedded 132 stones: analyze, generate, validate, report",
+        examples="""
+            grainshape demo --output results
+            grainshape demo --output results --count 2000 --seed 5 --format yade
+        """,
+    ),
+}
+
+#: Subcommands that write one file (with figures beside it), not a result folder: no --overwrite.
+_SINGLE_FILE = ("report",)
+
+
+def _analyze_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("inputs", nargs="*", metavar="INPUT", help="files, folders or glob patterns")
+    _add_scan_options(p)
+    p.add_argument("--embedded", action="store_true", help="analyze the embedded 132 stones")
+    _add_output(p)
+    _add_analysis_options(p, _D.ANALYZE)
+    p.add_argument("--angularity", action="store_true",
+                   help="also measure the angularity of the original meshes (opt-in "
+                        "descriptor, about 0.05 - 0.3 s a grain; kept in radial_dataset.npz "
+                        "for validate / report --angularity)")
+
+
+def _generate_arguments(p: argparse.ArgumentParser) -> None:
+    _add_model_argument(p)
+    _add_output(p)
+    _add_generate_options(p, _D.GENERATE)
+    _add_export_options(p, default=_D.GENERATE["fmt"])
+    _opt(p, p, "--properties", choices=("all", "basic"), value=_D.GENERATE["properties"],
+         help="descriptors in properties.csv: 'all' or 'basic' (volume, area, mean radius, "
+              "equivalent diameter, sphericity; no convex hull per grain, far faster for "
+              "10^5-10^6 grains; other columns NaN)")
+    _opt(p, p, "--jobs", type=int, metavar="N", value=_D.GENERATE["jobs"], help="worker processes")
+    p.add_argument("--scheduler", metavar="S", help="'dask' or 'dask:tcp://host:port'")
+
+
+def _validate_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("real", metavar="REAL", help="properties.csv of the real grains, or an analysis folder")
     p.add_argument("--generated", metavar="GEN", help="properties.csv or folder of the other set")
-    p.add_argument("-o", "--output", metavar="DIR", help="output folder (required)")
+    _add_output(p)
     _opt(p, p, "--seed", type=int, metavar="S", value=_D.VALIDATE["seed"],
          help="random seed of the study")
     _opt(p, p, "--sizes", metavar="N,N,...", value=_sizes_text(_D.VALIDATE["sizes"]),
@@ -276,65 +349,33 @@ def build_parser() -> argparse.ArgumentParser:
     _add_preset_option(p, p, _D.GENERATE["preset"],
                        "the generator of the validation study (without --generated), unless "
                        "the folder holds a generator.npz: ")
-    _add_common(p)
 
-    p = sub.add_parser(
-        "export", formatter_class=_FORMATTER,
-        help="grain files -> DEM formats (YADE, LMGC90), convex hulls, reduced vertex counts",
-        epilog=_examples("""
-            grainshape export gen/*.stl --format yade --max-vertices 64 --output dem
-            grainshape export scans/ --format lmgc90 --convex --output lmgc
-        """),
-    )
+
+def _export_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("inputs", nargs="+", metavar="INPUT", help="files, folders or glob patterns")
-    p.add_argument("-o", "--output", metavar="DIR", help="output folder (required)")
+    _add_output(p)
     _opt(p, p, "--scale", type=float, metavar="S", value=_D.ANALYZE["scale"],
          help="multiply coordinates by S")
     p.add_argument("--unit", metavar="U", help="length unit of the (scaled) coordinates")
     p.add_argument("--strict", action="store_true", help="stop at the first unreadable grain")
     _add_scan_options(p)
     _add_export_options(p, default=_D.EXPORT["fmt"], allow_none=False)
-    _add_common(p)
 
-    p = sub.add_parser(
-        "sieve", formatter_class=_FORMATTER,
-        help="sieve analysis: sieve size of every grain and the grading curve by mass",
-        description="Sieve size of every grain (the smallest square aperture it passes through, "
-                    "docs/dem.md) and the cumulative percentage by mass passing each sieve. DIR "
-                    "is a folder of grain files (e.g. from generate or specimen) or an analysis "
-                    "folder. Writes OUT/grading.csv (sieve_mm,passing_percent), "
-                    "OUT/sieve_sizes.csv and the semi-log figure OUT/grading.png.",
-        epilog=_examples("""
-            grainshape sieve gen --output gen_grading
-            grainshape sieve study --output study_grading --sieves 63,90,125,180,250
-        """),
-    )
+
+def _sieve_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("folder", metavar="DIR", help="folder of grain files, or an analysis folder")
-    p.add_argument("-o", "--output", metavar="OUT", help="output folder (required)")
+    _add_output(p, "OUT")
     p.add_argument("--sieves", metavar="MM,MM,...",
                    help="sieve apertures in mm (default: a sqrt(2) series spanning the grains)")
     p.add_argument("--unit", metavar="U", help="length unit of the grain files when they do not "
                                                "say it (mm, cm, m)")
     p.add_argument("--strict", action="store_true", help="stop at the first unreadable grain")
-    _opt(p, p, "--figure-format", choices=("png", "svg", "pdf"), value=_D.SIEVE["figure_format"],
-         help="format of the grading figure")
-    _add_common(p)
+    _add_figure_format(p, _D.SIEVE["figure_format"], "format of the grading figure")
 
-    p = sub.add_parser(
-        "specimen", formatter_class=_FORMATTER,
-        help="a DEM specimen: grains to a grading curve by mass, of a given mass or count",
-        description="Generate grains whose grading curve by mass follows FILE.csv (header "
-                    "sieve_mm,passing_percent) within 1 %% at every sieve, of a total mass (or "
-                    "count) and density, and write them for a DEM code with their rigid-body "
-                    "data. Shapes come from the model, sizes from the grading (docs/dem.md). An "
-                    "impossible curve is refused with the reason and nothing is written.",
-        epilog=_examples("""
-            grainshape specimen study --grading ballast.csv --mass 50 --density 2700 --format yade --seed 1 --output dem
-            grainshape specimen study/model.npz --grading ballast.csv --count 200 --density 2650 --format clumps --output clumps
-        """),
-    )
-    p.add_argument("model", metavar="MODEL", help="model.npz, generator.npz, or a folder holding one")
-    p.add_argument("-o", "--output", metavar="DIR", help="output folder (required)")
+
+def _specimen_arguments(p: argparse.ArgumentParser) -> None:
+    _add_model_argument(p)
+    _add_output(p)
     p.add_argument("--grading", metavar="FILE.csv|PRESET",
                    help="grading curve: CSV with the header sieve_mm,passing_percent (required)")
     p.add_argument("--mass", type=float, metavar="KG", help="total mass of the specimen (kg)")
@@ -359,28 +400,12 @@ def build_parser() -> argparse.ArgumentParser:
          help="shapes per size class: conditional (drawn at the relative size of the class, "
               "so shape follows size as in the model's grains) or independent (the same shape "
               "mixture in every class)")
-    _opt(p, p, "--figure-format", choices=("png", "svg", "pdf"),
-         value=_D.SPECIMEN["figure_format"], help="format of the grading figure")
-    _add_common(p)
+    _add_figure_format(p, _D.SPECIMEN["figure_format"], "format of the grading figure")
 
-    p = sub.add_parser(
-        "mechanics", formatter_class=_FORMATTER,
-        help="a mechanical test of a specimen in a DEM engine: settle, repose or shear",
-        description="Run one mechanical test of a specimen folder (from grainshape specimen) in "
-                    "a real DEM engine and write mechanics.csv (test,engine,measure,value,unit,"
-                    "seed), parameters.csv (every material and numerical parameter with its "
-                    "reason), the end state, a figure and the engine's own input and log files "
-                    "(docs/dem.md). settle: porosity and coordination of a central region after "
-                    "deposition in a box; repose: angle of repose of a heap; shear: direct shear "
-                    "at two normal stresses (peak and residual friction angle, dilatancy).",
-        epilog=_examples("""
-            grainshape specimen study --grading ballast.csv --mass 40 --density 2700 --format none --output spec
-            grainshape mechanics spec --test repose --engine liggghts --seed 1 --output repose
-            grainshape mechanics spec --test settle --engine lmgc90 --output settle --param friction=0.5
-        """),
-    )
+
+def _mechanics_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("specimen", metavar="SPECIMEN", help="a specimen folder (grainshape specimen)")
-    p.add_argument("-o", "--output", metavar="DIR", help="output folder (required)")
+    _add_output(p)
     p.add_argument("--test", choices=("settle", "repose", "shear"), required=True,
                    help="the mechanical test")
     p.add_argument("--engine", choices=("lmgc90", "liggghts"), required=True,
@@ -390,21 +415,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                    help="replace one parameter's default (repeatable; the names are those of "
                         "parameters.csv)")
-    _add_common(p)
 
-    p = sub.add_parser(
-        "report", formatter_class=_FORMATTER,
-        help="figures and a self-contained HTML report of an analysis folder",
-        epilog=_examples("""
-            grainshape report study --output study/report.html
-            grainshape report study --generated gen --figure-format svg
-        """),
-    )
+
+def _report_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("folder", metavar="DIR", help="an analysis folder (from analyze or demo)")
     p.add_argument("--generated", metavar="GEN", help="folder of generated grains to show too")
-    p.add_argument("-o", "--output", metavar="FILE", help="HTML file (default DIR/report.html)")
-    _opt(p, p, "--figure-format", choices=("png", "svg", "pdf"), value=_D.REPORT["figure_format"],
-         help="format of the figure files written beside the report")
+    _add_output(p, "FILE", "HTML file (default DIR/report.html)")
+    _add_figure_format(p, _D.REPORT["figure_format"],
+                       "format of the figure files written beside the report")
     _opt(p, p, "--seed", type=int, metavar="S", value=_D.REPORT["seed"],
          help="seed of the grains generated for figures")
     _add_angularity_option(p, _D.REPORT["angularity"], "generated grains")
@@ -415,28 +433,46 @@ def build_parser() -> argparse.ArgumentParser:
          help="DEM view: convex hulls reduced to 16, 32, 64 vertices of the original meshes and "
               "of the first N generated grains, compared (needs the original meshes: the "
               "embedded stones); 0: none")
-    _add_common(p, output_folder=False)
 
-    p = sub.add_parser(
-        "demo", formatter_class=_FORMATTER,
-        help="the whole chain on the embedded 132 stones: analyze, generate, validate, report",
-        epilog=_examples("""
-            grainshape demo --output results
-            grainshape demo --output results --count 2000 --seed 5 --format yade
-        """),
-    )
-    p.add_argument("-o", "--output", metavar="DIR", help="output folder (default grainshape-demo)")
+
+def _demo_arguments(p: argparse.ArgumentParser) -> None:
+    _add_output(p, "DIR", "output folder (default grainshape-demo)")
     _add_analysis_options(p, _D.DEMO)
     _add_generate_options(p, _D.DEMO)
     _add_export_options(p, default=_D.DEMO["fmt"])
     _opt(p, p, "--sizes", metavar="N,N,...", value=_sizes_text(_D.VALIDATE["sizes"]),
          help="set sizes of the validation study")
-    _opt(p, p, "--figure-format", choices=("png", "svg", "pdf"), value=_D.DEMO["figure_format"],
-         help="figure file format")
+    _add_figure_format(p, _D.DEMO["figure_format"], "figure file format")
     _add_angularity_option(p, _D.DEMO["angularity"],
                            "grains of each generated set (validation study and report)")
     _opt(p, p, "--dem", type=int, metavar="N", value=_D.DEMO["dem"],
          help="DEM view of the report: convex hulls reduced to 16, 32, 64 vertices of the 132 "
               "stones and of the first N generated grains; 0: none")
-    _add_common(p)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog="grainshape",
+        formatter_class=_FORMATTER,
+        description="Characterize the 3D shape of real grains from their scans (POD of radial "
+                    "functions) and generate statistically equivalent virtual grains for DEM codes.",
+        epilog=_examples("""
+            grainshape demo --output results          # the whole method on the embedded 132 stones
+            grainshape analyze scans/*.stl --output study --unit mm
+            grainshape generate study/model.npz --count 10000 --seed 1 --format yade --output gen
+            grainshape validate study --generated gen --output val
+            grainshape report study --output study/report.html
+        """),
+    )
+    parser.add_argument("--version", action="version", version=f"grainshape {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    for name, add_arguments in (
+            ("analyze", _analyze_arguments), ("generate", _generate_arguments),
+            ("validate", _validate_arguments), ("export", _export_arguments),
+            ("sieve", _sieve_arguments), ("specimen", _specimen_arguments),
+            ("mechanics", _mechanics_arguments), ("report", _report_arguments),
+            ("demo", _demo_arguments)):
+        p = _command(sub, name, **_TEXTS[name])
+        add_arguments(p)
+        _add_common(p, output_folder=name not in _SINGLE_FILE)
     return parser
