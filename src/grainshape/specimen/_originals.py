@@ -13,11 +13,9 @@ import numpy as np
 from ..errors import ParameterError
 from ._grading import Grading, passing_percent, unit_to_mm
 from ._specimen import (
-    MAX_DRAWN_PER_GRAIN,
     Specimen,
     _check_request,
-    _class_counts,
-    _class_shape_factors,
+    _class_plan,
     _fill_classes,
     _Pool,
     relative_classes,
@@ -131,16 +129,12 @@ def draw_originals(grains, grading: Grading, *, density: float, mass: float | No
     if shapes == "conditional":
         score = relative_size(s_real, volume)
         c_train_class = relative_classes(grading, score(s_real))
-    c_class = _class_shape_factors(grading, classes, c_real, score, c_train_class)
-    n, f, e3 = _class_counts(classes, c_class, c_real, density, mass, count)
-    total = int(n.sum())
-    spare = max(8, total // 10)
-    klass_of = [int(np.searchsorted(grading.sieves_mm, a)) for a, _, _ in classes]
-    entropy = seeds[1].integers(0, 2**63, size=4).tolist()
-    pool = _OriginalPool(s_real, c_real, entropy, total + spare, grading=grading, score=score,
-                         cap=max(MAX_DRAWN_PER_GRAIN * (total + spare), 2000))
-    order, sizes, klass = _fill_classes(pool, grading, classes, n, f, e3, klass_of, density,
-                                        mass, count, seeds[1])
+    plan = _class_plan(grading, classes, c_real, score, c_train_class, density, mass, count,
+                       seeds[1])
+    pool = _OriginalPool(s_real, c_real, plan.entropy, plan.first, grading=grading, score=score,
+                         cap=plan.cap)
+    order, sizes, klass = _fill_classes(pool, grading, classes, plan, density, mass, count,
+                                        seeds[1])
     scale = sizes / pool.s0[order]
     which = pool.index[order]
     turns = Rotation.random(len(order), random_state=seeds[0]).as_matrix()

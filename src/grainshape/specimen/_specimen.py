@@ -38,6 +38,7 @@ too small to give each class a grain at a feasible size, is refused with the rea
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -320,9 +321,36 @@ def _class_counts(classes, c_class, c_pilot, density, mass, count):
     return n, f, e3
 
 
-def _fill_classes(pool, grading, classes, n, f, e3, klass_of, density, mass, count, stream):
+class _ClassPlan(NamedTuple):
+    """How many grains each class takes and where the shapes' stream starts."""
+    n: np.ndarray           # grains per class
+    f: np.ndarray           # mass fraction per class
+    e3: list                # E[d^3] per class
+    klass_of: list          # the grading's sieve index of each class
+    entropy: list           # root seed of the shapes' stream (4 draws of ``stream``)
+    first: int              # shapes the pool draws first: the grains plus a spare tenth
+    cap: int                # shapes the pool may draw at most
+
+
+def _class_plan(grading: Grading, classes, c_ref, score, c_ref_class, density, mass, count,
+                stream) -> _ClassPlan:
+    """The class planning shared by generated and real grains: each class's shape factor (from
+    the reference grains' ``c_ref = V / s^3``, by relative size when ``score`` is given), its
+    count, the spare shapes and the pool's stream (drawn from ``stream``)."""
+    c_class = _class_shape_factors(grading, classes, c_ref, score, c_ref_class)
+    n, f, e3 = _class_counts(classes, c_class, c_ref, density, mass, count)
+    total = int(n.sum())
+    first = total + max(8, total // 10)
+    klass_of = [int(np.searchsorted(grading.sieves_mm, a)) for a, _, _ in classes]
+    entropy = stream.integers(0, 2**63, size=4).tolist()
+    return _ClassPlan(n, f, e3, klass_of, entropy, first,
+                      cap=max(MAX_DRAWN_PER_GRAIN * first, 2000))
+
+
+def _fill_classes(pool, grading, classes, plan: _ClassPlan, density, mass, count, stream):
     """The pool's grains of every class and their sieve sizes (mm) fitted to the class masses:
     ``(order, sizes, klass)``, ``order`` indexing the pool."""
+    n, f, e3, klass_of = plan.n, plan.f, plan.e3, plan.klass_of
     if pool.score is None:
         start = np.concatenate([[0], np.cumsum(n)])
         idx_per_class = [list(range(start[i], start[i + 1])) for i in range(len(classes))]
@@ -425,18 +453,13 @@ def draw_specimen(generator, grading: Grading, *, density: float, mass: float | 
         c_train_class = relative_classes(grading, score(t.sieve_size))
     else:
         c_pilot = pilot(32, seeds[0])
-    c_class = _class_shape_factors(grading, classes, c_pilot, score, c_train_class)
-    n, f, e3 = _class_counts(classes, c_class, c_pilot, density, mass, count)
-    total = int(n.sum())
-    spare = max(8, total // 10)
-    klass_of = [int(np.searchsorted(grading.sieves_mm, a)) for a, _, _ in classes]
     # the shapes' stream: the root seed the generator would make of seeds[1] (4 draws)
-    entropy = seeds[1].integers(0, 2**63, size=4).tolist()
-    pool = _Pool(generator, ds, unit, mm, entropy, total + spare, progress=progress,
-                 grading=grading, score=score,
-                 cap=max(MAX_DRAWN_PER_GRAIN * (total + spare), 2000))
-    order, sizes, klass = _fill_classes(pool, grading, classes, n, f, e3, klass_of, density,
-                                        mass, count, seeds[1])
+    plan = _class_plan(grading, classes, c_pilot, score, c_train_class, density, mass, count,
+                       seeds[1])
+    pool = _Pool(generator, ds, unit, mm, plan.entropy, plan.first, progress=progress,
+                 grading=grading, score=score, cap=plan.cap)
+    order, sizes, klass = _fill_classes(pool, grading, classes, plan, density, mass, count,
+                                        seeds[1])
     scale = sizes / pool.s0[order]                      # per grain, dimensionless
     radii = pool.radii[order] * scale[:, None]
     volume_m3 = pool.c[order] * (sizes * 1e-3) ** 3
