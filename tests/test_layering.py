@@ -20,8 +20,8 @@ PACKAGE = Path(__file__).resolve().parents[1] / "src" / "grainshape"
 #: Low to high. A component is a subpackage or a top-level module of grainshape ("" is the
 #: package's own __init__, which exposes the version, errors and the mesh class).
 LAYERS: tuple[tuple[str, ...], ...] = (
-    ("", "_version", "errors", "mesh", "units", "_params", "_files", "_defaults", "_config",
-     "parallel"),
+    ("", "_version", "errors", "mesh", "units", "_params", "_files", "_result_files", "_defaults",
+     "_config", "parallel"),
     ("sphere", "geometry"),
     ("io", "datasets"),
     ("scan",),

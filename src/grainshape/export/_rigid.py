@@ -19,6 +19,7 @@ import numpy as np
 
 from .. import units
 from .._files import atomic_write
+from .._result_files import LMGC90, YADE_GRAINS
 from ..errors import ParameterError
 from ..mesh import TriangleMesh
 from ._tables import write_properties_csv
@@ -136,17 +137,17 @@ def export_rigid_bodies(folder: str | os.PathLike, fmt: str, meshes: Sequence[Tr
     if fmt == "yade":
         from ._yade import read_yade_polyhedra
 
-        bodies = [m.with_(unit="m") for m in read_yade_polyhedra(folder / "grains_yade.txt")]
+        bodies = [m.with_(unit="m") for m in read_yade_polyhedra(folder / YADE_GRAINS)]
         rb = rigid_bodies(bodies, density=density,
                           frame="YADE scene coordinates of grains_yade.txt (metres, z up, the "
                                 "positions written in the file); axes in the same frame")
         rb = RigidBodies(**{**rb.__dict__, "names": [m.name for m in meshes]}) \
             if len(meshes) == len(bodies) else rb
     elif fmt == "lmgc90":
-        index = json.loads((folder / "lmgc90" / "index.json").read_text(encoding="utf-8"))
+        index = json.loads((folder / LMGC90 / "index.json").read_text(encoding="utf-8"))
         bodies, offsets = [], []
         for g in index["grains"]:
-            with np.load(folder / "lmgc90" / g["file"]) as data:
+            with np.load(folder / LMGC90 / g["file"]) as data:
                 bodies.append(TriangleMesh(vertices=data["vertices"], faces=data["faces"] - 1,
                                            name=g["name"], unit="m"))
             offsets.append(g["position"])

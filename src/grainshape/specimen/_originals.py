@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._result_files import RADIAL_DATASET
 from ..errors import ParameterError
 from ._grading import Grading, passing_percent, unit_to_mm
 from ._specimen import (
@@ -176,10 +177,10 @@ def original_grains(source) -> list:
 
         return stones()
     path = Path(os.fspath(source))
-    if path.is_dir() and (path / "radial_dataset.npz").is_file():
+    if path.is_dir() and (path / RADIAL_DATASET).is_file():
         from ..radial import RadialDataset, radial_mesh
 
-        ds = RadialDataset.load(path / "radial_dataset.npz")
+        ds = RadialDataset.load(path / RADIAL_DATASET)
         return [radial_mesh(r, ds.directions, name=n, unit=ds.unit).with_(source="analysis")
                 for r, n in zip(np.asarray(ds.radii), ds.names, strict=True)]
     from ..io import load_grains
