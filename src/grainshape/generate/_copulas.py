@@ -259,7 +259,34 @@ def _one_blas_thread(fit):
 
 
 # --------------------------------------------------------------------------- models
-class GaussianCopula:
+class _CorrelationCopula:
+    """What the Gaussian and the Student t copula share: a repaired correlation matrix of the
+    coefficients and its Cholesky factor, which turns independent normals into correlated ones.
+    A subclass fits the matrix in ``_fit(c)`` and sets it with ``_set_correlation``."""
+
+    output = "uniforms"
+
+    @_one_blas_thread
+    def fit(self, coefficients):
+        """Fit on ``(G, K)`` coefficients (``G >= 3``); returns ``self``."""
+        self._fit(_check_coefficients(coefficients))
+        return self
+
+    def _set_correlation(self, r: np.ndarray) -> None:
+        self.correlation_ = r
+        self._chol = _cholesky(r)
+        self.dim_ = r.shape[0]
+
+    def _correlated_normals(self, n: int, rng) -> tuple[np.ndarray, np.random.Generator]:
+        """``(n, K)`` standard normals with this correlation, and the generator (seed or
+        Generator ``rng``) that drew them, for what the copula draws next."""
+        _check_fitted(self)
+        n = _check_count(n)
+        rng = np.random.default_rng(rng)
+        return rng.standard_normal((n, self.dim_)) @ self._chol.T, rng
+
+
+class GaussianCopula(_CorrelationCopula):
     """Gaussian copula fitted on normal scores of ranks.
 
     Parameters
@@ -278,7 +305,6 @@ class GaussianCopula:
     """
 
     name = "gaussian"
-    output = "uniforms"
 
     def __init__(self, *, eigenvalue_floor: float = EIGENVALUE_FLOOR):
         self.eigenvalue_floor = _check_floor(eigenvalue_floor)
@@ -286,10 +312,7 @@ class GaussianCopula:
         self.raw_min_eigenvalue_ = None
         self.dim_ = None
 
-    @_one_blas_thread
-    def fit(self, coefficients) -> GaussianCopula:
-        """Fit on ``(G, K)`` coefficients (``G >= 3``); returns ``self``."""
-        c = _check_coefficients(coefficients)
+    def _fit(self, c: np.ndarray) -> None:
         z = normal_scores(c)
         if c.shape[1] == 1:
             r = np.ones((1, 1))
@@ -298,20 +321,11 @@ class GaussianCopula:
         r = np.where(np.isfinite(r), r, 0.0)  # constant column: no dependence information
         np.fill_diagonal(r, 1.0)
         self.raw_min_eigenvalue_ = float(np.linalg.eigvalsh(r)[0])
-        self._set(nearest_correlation(r, eigenvalue_floor=self.eigenvalue_floor))
-        return self
-
-    def _set(self, r: np.ndarray) -> None:
-        self.correlation_ = r
-        self._chol = _cholesky(r)
-        self.dim_ = r.shape[0]
+        self._set_correlation(nearest_correlation(r, eigenvalue_floor=self.eigenvalue_floor))
 
     def sample(self, n: int, rng=None) -> np.ndarray:
         """``(n, K)`` uniforms in ``[0, 1]`` with this copula; ``rng``: seed or Generator."""
-        _check_fitted(self)
-        n = _check_count(n)
-        rng = np.random.default_rng(rng)
-        z = rng.standard_normal((n, self.dim_)) @ self._chol.T
+        z, _ = self._correlated_normals(n, rng)
         return special.ndtr(z, out=z)          # in place: one (n, K) array less per batch
 
     def to_arrays(self) -> dict[str, np.ndarray]:
@@ -324,11 +338,11 @@ class GaussianCopula:
     def from_arrays(cls, arrays) -> GaussianCopula:
         obj = cls(eigenvalue_floor=float(arrays["eigenvalue_floor"]))
         obj.raw_min_eigenvalue_ = float(arrays["raw_min_eigenvalue"])
-        obj._set(np.array(arrays["correlation"], dtype=np.float64))
+        obj._set_correlation(np.array(arrays["correlation"], dtype=np.float64))
         return obj
 
 
-class StudentTCopula:
+class StudentTCopula(_CorrelationCopula):
     """Student t copula: correlation from Kendall's tau, degrees of freedom by maximum likelihood.
 
     The correlation is ``sin(pi tau / 2)`` of the Kendall tau matrix (a consistent estimator for
@@ -346,7 +360,6 @@ class StudentTCopula:
     """
 
     name = "student-t"
-    output = "uniforms"
 
     def __init__(self, *, dof_grid=DOF_GRID, eigenvalue_floor: float = EIGENVALUE_FLOOR):
         grid = np.asarray(dof_grid, dtype=np.float64).ravel()
@@ -359,31 +372,20 @@ class StudentTCopula:
         self.loglik_ = None
         self.dim_ = None
 
-    @_one_blas_thread
-    def fit(self, coefficients) -> StudentTCopula:
-        """Fit on ``(G, K)`` coefficients (``G >= 3``); returns ``self``."""
-        c = _check_coefficients(coefficients)
+    def _fit(self, c: np.ndarray) -> None:
         tau = kendall_tau_matrix(c)
         tau = np.where(np.isfinite(tau), tau, 0.0)
         np.fill_diagonal(tau, 1.0)
         r = nearest_correlation(np.sin(0.5 * np.pi * tau), eigenvalue_floor=self.eigenvalue_floor)
         u = pseudo_observations(c)
         self.loglik_ = np.array([_t_copula_loglik(u, r, nu) for nu in self.dof_grid])
-        self._set(r, float(self.dof_grid[int(np.argmax(self.loglik_))]))
-        return self
-
-    def _set(self, r: np.ndarray, dof: float) -> None:
-        self.correlation_ = r
-        self._chol = _cholesky(r)
-        self.dof_ = dof
-        self.dim_ = r.shape[0]
+        self.dof_ = float(self.dof_grid[int(np.argmax(self.loglik_))])
+        self._set_correlation(r)
 
     def sample(self, n: int, rng=None) -> np.ndarray:
         """``(n, K)`` uniforms in ``[0, 1]``; ``rng``: seed or Generator."""
-        _check_fitted(self)
-        n = _check_count(n)
-        rng = np.random.default_rng(rng)
-        z = rng.standard_normal((n, self.dim_)) @ self._chol.T
+        z, rng = self._correlated_normals(n, rng)
+        n = z.shape[0]
         w = rng.chisquare(self.dof_, size=n) / self.dof_
         return special.stdtr(self.dof_, z / np.sqrt(w)[:, None])
 
@@ -397,7 +399,8 @@ class StudentTCopula:
     def from_arrays(cls, arrays) -> StudentTCopula:
         obj = cls(dof_grid=arrays["dof_grid"], eigenvalue_floor=float(arrays["eigenvalue_floor"]))
         obj.loglik_ = np.array(arrays["loglik"], dtype=np.float64)
-        obj._set(np.array(arrays["correlation"], dtype=np.float64), float(arrays["dof"]))
+        obj.dof_ = float(arrays["dof"])
+        obj._set_correlation(np.array(arrays["correlation"], dtype=np.float64))
         return obj
 
 
