@@ -41,16 +41,19 @@ except ImportError:         # the loops stay plain Python (tests run them on tin
     prange = range
 
 
-def _compiled(func=None, *, parallel: bool = False):
-    """``func`` compiled by numba (machine code cached on disk), or as it is without numba."""
+def _compiled(func=None, *, parallel: bool = False, inline: bool = False):
+    """``func`` compiled by numba (machine code cached on disk), or as it is without numba;
+    ``inline``: compiled into each caller (a step of a hot loop, at no cost of a call)."""
     if func is None:
-        return lambda f: _compiled(f, parallel=parallel)
+        return lambda f: _compiled(f, parallel=parallel, inline=inline)
     if numba is None:
         return func
+    options = dict(nogil=True, boundscheck=False, parallel=parallel,
+                   inline="always" if inline else "never")
     try:
-        return numba.njit(nogil=True, boundscheck=False, cache=True, parallel=parallel)(func)
+        return numba.njit(cache=True, **options)(func)
     except RuntimeError:    # no writable cache location: compile in every process
-        return numba.njit(nogil=True, boundscheck=False, parallel=parallel)(func)
+        return numba.njit(**options)(func)
 
 
 def _threads() -> int:
@@ -62,19 +65,23 @@ def _threads() -> int:
 HULL_TOLERANCE = 1e-13
 
 
-@_compiled
-def _plane(pts, a, b, c, normal, offset, f):
-    """Unit normal and offset of the face ``(a, b, c)`` into ``normal[f]``, ``offset[f]``;
-    False when the face has no normal (zero area)."""
+@_compiled(inline=True)
+def _cross(pts, a, b, c):
+    """``(b - a) x (c - a)`` of the points ``a, b, c`` of ``pts``, as three numbers."""
     ux = pts[b, 0] - pts[a, 0]
     uy = pts[b, 1] - pts[a, 1]
     uz = pts[b, 2] - pts[a, 2]
     vx = pts[c, 0] - pts[a, 0]
     vy = pts[c, 1] - pts[a, 1]
     vz = pts[c, 2] - pts[a, 2]
-    nx = uy * vz - uz * vy
-    ny = uz * vx - ux * vz
-    nz = ux * vy - uy * vx
+    return uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx
+
+
+@_compiled
+def _plane(pts, a, b, c, normal, offset, f):
+    """Unit normal and offset of the face ``(a, b, c)`` into ``normal[f]``, ``offset[f]``;
+    False when the face has no normal (zero area)."""
+    nx, ny, nz = _cross(pts, a, b, c)
     ln = np.sqrt(nx * nx + ny * ny + nz * nz)
     if not ln > 0.0:
         return False
@@ -92,6 +99,16 @@ def _plane(pts, a, b, c, normal, offset, f):
 def _distance(pts, q, normal, offset, f):
     return normal[f, 0] * pts[q, 0] + normal[f, 1] * pts[q, 1] + normal[f, 2] * pts[q, 2] \
         - offset[f]
+
+
+@_compiled(inline=True)
+def _new_face(f, alive, head, far, fard, seen):
+    """Face ``f`` alive, with an empty outside set, not yet seen by a visibility search."""
+    alive[f] = True
+    head[f] = -1
+    far[f] = -1
+    fard[f] = 0.0
+    seen[f] = -1
 
 
 @_compiled
@@ -144,18 +161,10 @@ def _hull_volume_one(pts, fv, normal, offset, adj, alive, head, far, fard, nxt, 
                 best = d2
                 i0 = a
                 i1 = b
-    ex = pts[i1, 0] - pts[i0, 0]
-    ey = pts[i1, 1] - pts[i0, 1]
-    ez = pts[i1, 2] - pts[i0, 2]
     i2 = -1
     best = 0.0
     for i in range(n):
-        wx = pts[i, 0] - pts[i0, 0]
-        wy = pts[i, 1] - pts[i0, 1]
-        wz = pts[i, 2] - pts[i0, 2]
-        cx = ey * wz - ez * wy
-        cy = ez * wx - ex * wz
-        cz = ex * wy - ey * wx
+        cx, cy, cz = _cross(pts, i0, i1, i)   # |.|^2: |i1 - i0|^2 x squared distance to the line
         d2 = cx * cx + cy * cy + cz * cz
         if d2 > best:
             best = d2
@@ -219,11 +228,7 @@ def _hull_volume_one(pts, fv, normal, offset, adj, alive, head, far, fard, nxt, 
             if adj[f, k] < 0:
                 return nan
     for f in range(4):
-        alive[f] = True
-        head[f] = -1
-        far[f] = -1
-        fard[f] = 0.0
-        seen[f] = -1
+        _new_face(f, alive, head, far, fard, seen)
     # 2. outside sets
     for i in range(n):
         vstamp[i] = -1
@@ -314,11 +319,7 @@ def _hull_volume_one(pts, fv, normal, offset, adj, alive, head, far, fard, nxt, 
             g = hz[e, 2]
             adj[f, 0] = g
             adj[g, hz[e, 3]] = f
-            alive[f] = True
-            head[f] = -1
-            far[f] = -1
-            fard[f] = 0.0
-            seen[f] = -1
+            _new_face(f, alive, head, far, fard, seen)
         for e in range(nh):
             f = first + e
             e2 = vedge[hz[e, 1]]
