@@ -29,9 +29,8 @@ from .._files import atomic_write, ensure_output_dir, write_json
 from .._version import __version__
 from ..mesh import TriangleMesh
 from ._common import as_mesh_list, check_max_vertices, file_stems, si_scale, volume_area_centroid
-from ._polyhedra import prepare_polyhedra
 from ._tables import write_properties_csv
-from ._yade import _positive, layout_grains
+from ._yade import _placed_polyhedra, _positive
 
 __all__ = ["write_lmgc90", "LMGC90_INDEX", "LMGC90_LOADER"]
 
@@ -167,10 +166,9 @@ def write_lmgc90(meshes: Sequence[TriangleMesh], folder: str | os.PathLike, *,
     friction = _positive("friction", friction, allow_zero=True)
     folder = ensure_output_dir(folder)
     grains_dir = ensure_output_dir(folder / "grains")
-    grains, rep = prepare_polyhedra(meshes, convex=convex, max_vertices=max_vertices,
-                                    progress=progress, jobs=jobs, scheduler=scheduler)
-    placed, layout = layout_grains(grains, spacing=spacing, gap=gap, grid=grid, origin=origin,
-                                   rng=rng)
+    placed, layout, rep = _placed_polyhedra(
+        meshes, convex=convex, max_vertices=max_vertices, spacing=spacing, gap=gap, grid=grid,
+        origin=origin, rng=rng, progress=progress, jobs=jobs, scheduler=scheduler)
     stems = file_stems(meshes)
     entries = []
     for stem, mesh, pos in zip(stems, placed, layout["positions"], strict=True):

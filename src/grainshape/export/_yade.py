@@ -125,6 +125,18 @@ def _polyhedron_block(index: int, v: np.ndarray, f: np.ndarray) -> str:
     return head + verts + faces
 
 
+def _placed_polyhedra(meshes: list[TriangleMesh], *, convex, max_vertices, spacing, gap, grid,
+                      origin, rng, progress, jobs, scheduler):
+    """The polyhedra of a DEM export (YADE, LMGC90): ``meshes`` made convex and / or reduced
+    (:func:`~grainshape.export.prepare_polyhedra`), then laid out on the grid
+    (:func:`layout_grains`). Returns ``(placed, layout, report)``."""
+    grains, report = prepare_polyhedra(meshes, convex=convex, max_vertices=max_vertices,
+                                       progress=progress, jobs=jobs, scheduler=scheduler)
+    placed, layout = layout_grains(grains, spacing=spacing, gap=gap, grid=grid, origin=origin,
+                                   rng=rng)
+    return placed, layout, report
+
+
 def write_yade(meshes: Sequence[TriangleMesh], path: str | os.PathLike, *,
                spacing: float | None = None, gap: float = 0.1,
                grid: tuple[int, int, int] | None = None, origin=(0.0, 0.0, 0.0),
@@ -174,10 +186,9 @@ def write_yade(meshes: Sequence[TriangleMesh], path: str | os.PathLike, *,
     path = Path(path)
     if not path.parent.is_dir():
         raise OutputError(path, "the folder of the output file does not exist")
-    grains, rep = prepare_polyhedra(meshes, convex=convex, max_vertices=max_vertices,
-                                    progress=progress, jobs=jobs, scheduler=scheduler)
-    placed, layout = layout_grains(grains, spacing=spacing, gap=gap, grid=grid, origin=origin,
-                                   rng=rng)
+    placed, layout, rep = _placed_polyhedra(
+        meshes, convex=convex, max_vertices=max_vertices, spacing=spacing, gap=gap, grid=grid,
+        origin=origin, rng=rng, progress=progress, jobs=jobs, scheduler=scheduler)
     units = sorted({m.unit for m in meshes if m.unit}) or ["(unknown)"]
     names = [_WS.sub("_", m.name.strip()) or f"grain_{i:05d}" for i, m in enumerate(meshes)]
     header = [
