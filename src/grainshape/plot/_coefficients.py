@@ -10,6 +10,7 @@ from . import _style as st
 __all__ = ["coefficient_histograms_figure", "coefficient_cdf_figure"]
 
 
+@st.figure_docstring
 def coefficient_histograms_figure(coefficients, *, n: int = 8, bins="auto", ncols: int = 4,
                                   unit: str = "", fig=None):
     """Histograms of the first ``n`` POD coefficients, one panel each (paper Fig. 7).
@@ -27,12 +28,7 @@ def coefficient_histograms_figure(coefficients, *, n: int = 8, bins="auto", ncol
         Panels per row.
     unit : str
         Unit of the coefficients (the length unit of the radii for an orthonormal basis).
-    fig : matplotlib.figure.Figure, optional
-        Figure to draw in (cleared first).
-
-    Returns
-    -------
-    fig : matplotlib.figure.Figure
+    {figure}
     axes : tuple of n 2D axes
 
     Raises

@@ -64,6 +64,7 @@ def _panel_grid(fig, n: int):
     return [fig.add_subplot(gs[i // ncols, i % ncols]) for i in range(n)]
 
 
+@st.figure_docstring
 def reconstruction_distributions_figure(real, reconstructed, *,
                                         descriptors=("area", "volume", "mean_radius"),
                                         kind: str = "ecdf", bins="auto", unit: str = "",
@@ -88,12 +89,7 @@ def reconstruction_distributions_figure(real, reconstructed, *,
         Histogram bins (numpy's rules), shared per panel; ignored for ECDFs.
     unit : str
         Length unit of the grains ("cm"): areas are labelled in unit², volumes in unit³.
-    fig : matplotlib.figure.Figure, optional
-        Figure to draw in (cleared first).
-
-    Returns
-    -------
-    fig : matplotlib.figure.Figure
+    {figure}
     axes : tuple of 2D axes
         One per descriptor, in order.
 
@@ -143,6 +139,7 @@ def reconstruction_distributions_figure(real, reconstructed, *,
     return fig, tuple(axes)
 
 
+@st.figure_docstring
 def generated_distributions_figure(real, generated, *,
                                    descriptors=("area", "volume", "mean_radius"),
                                    kind: str = "histogram", bins="auto", ks=None,
@@ -168,12 +165,7 @@ def generated_distributions_figure(real, generated, *,
         What the ``ks`` values are, written before them ("KS p" for p-values).
     unit : str
         Length unit of the grains.
-    fig : matplotlib.figure.Figure, optional
-        Figure to draw in (cleared first).
-
-    Returns
-    -------
-    fig : matplotlib.figure.Figure
+    {figure}
     axes : tuple of 2D axes
         One per descriptor.
 
@@ -251,6 +243,7 @@ def _format_p(p: float) -> str:
     return f"{p:.2g}" if p < 0.01 else f"{p:.2f}"
 
 
+@st.figure_docstring
 def original_distributions_figure(originals, generated, *, radial=None, descriptors=None,
                                   ks=None, radial_ks=None, kind: str = "ecdf", bins="auto",
                                   unit: str = "", fig=None):
@@ -280,11 +273,7 @@ def original_distributions_figure(originals, generated, *, radial=None, descript
         Histogram bins (numpy's rules on the pooled values).
     unit : str
         Length unit of the grains.
-    fig : matplotlib.figure.Figure, optional
-
-    Returns
-    -------
-    fig : matplotlib.figure.Figure
+    {figure}
     axes : tuple of 2D axes, one per descriptor
 
     Raises

@@ -20,6 +20,7 @@ def _grain_names(given, objs, prefix: str, label: str) -> list[str]:
                              f"got {len(given)}")
     return given
 
+@st.figure_docstring
 def gallery_figure(real, generated, *, ncols: int = 4, common_scale: bool = True,
                    real_names=None, generated_names=None, unit: str = "", view=st.VIEW,
                    fig=None):
@@ -45,12 +46,7 @@ def gallery_figure(real, generated, *, ncols: int = 4, common_scale: bool = True
         Length unit, stated in the caption with the scale.
     view : (float, float)
         Elevation and azimuth, degrees.
-    fig : matplotlib.figure.Figure, optional
-        Figure to draw in (cleared first).
-
-    Returns
-    -------
-    fig : matplotlib.figure.Figure
+    {figure}
     axes : tuple of 3D axes
         The real grains' axes, then the generated grains'.
 
@@ -103,6 +99,7 @@ def _nice_length(x: float) -> float:
     return power
 
 
+@st.figure_docstring
 def faceted_gallery_figure(real, generated, *, ncols: int | None = None, unit: str = "",
                            scale_bar: float | None = None, real_names=None,
                            generated_names=None, view=st.VIEW, light=FACET_LIGHT,
@@ -137,19 +134,14 @@ def faceted_gallery_figure(real, generated, *, ncols: int | None = None, unit: s
         Direction of the light as weights of (towards the eye, screen right, screen up).
     ambient : float
         Share of the brightness that does not depend on the light, in [0, 1).
-    fig : matplotlib.figure.Figure, optional
-
-    Returns
-    -------
-    fig : matplotlib.figure.Figure
+    {figure}
     axes : tuple of 3D axes
-        The real grains' axes, then the generated grains'.
+        As :func:`gallery_figure`.
 
     Raises
     ------
     ParameterError
-        Empty or malformed mesh lists, names of the wrong length, bad ``ncols``,
-        ``scale_bar`` or ``ambient``.
+        As :func:`gallery_figure`; also a bad ``scale_bar`` or ``ambient``.
     """
     import numpy as np
 

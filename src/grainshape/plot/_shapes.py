@@ -11,6 +11,7 @@ from . import _style as st
 __all__ = ["progressive_reconstruction_figure", "modes_figure", "mode1_grains_figure"]
 
 
+@st.figure_docstring
 def progressive_reconstruction_figure(reconstructions, real, *, n_modes=None, energies=None,
                                       ncols: int = 7, view=st.VIEW, fig=None):
     """One grain rebuilt with 1, 2, ... modes, followed by the real grain (paper Fig. 11).
@@ -32,12 +33,7 @@ def progressive_reconstruction_figure(reconstructions, real, *, n_modes=None, en
         Panels per row.
     view : (float, float)
         Elevation and azimuth of the view, in degrees.
-    fig : matplotlib.figure.Figure, optional
-        Figure to draw in (cleared first).
-
-    Returns
-    -------
-    fig : matplotlib.figure.Figure
+    {figure}
     axes : tuple of 3D axes
         ``len(reconstructions) + 1`` axes, the real grain last.
 
@@ -75,6 +71,7 @@ def progressive_reconstruction_figure(reconstructions, real, *, n_modes=None, en
     return fig, tuple(axes)
 
 
+@st.figure_docstring
 def modes_figure(directions, faces, modes, *, style: str = "lobes", energies=None,
                  view=st.VIEW, fig=None):
     """POD modes drawn as shapes on the sphere (paper Fig. 12).
@@ -98,12 +95,7 @@ def modes_figure(directions, faces, modes, *, style: str = "lobes", energies=Non
         Share of the energy of each mode (``eigenvalue / sum``), written in the titles.
     view : (float, float)
         Elevation and azimuth of the view, in degrees.
-    fig : matplotlib.figure.Figure, optional
-        Figure to draw in (cleared first).
-
-    Returns
-    -------
-    fig : matplotlib.figure.Figure
+    {figure}
     axes : tuple of n 3D axes
 
     Raises
@@ -161,6 +153,7 @@ def modes_figure(directions, faces, modes, *, style: str = "lobes", energies=Non
     return fig, tuple(axes)
 
 
+@st.figure_docstring
 def mode1_grains_figure(grains, *, names=None, ncols: int = 4, view=st.VIEW, fig=None):
     """Grains rebuilt from the first mode alone (paper Fig. 13), on one common scale.
 
@@ -174,12 +167,7 @@ def mode1_grains_figure(grains, *, names=None, ncols: int = 4, view=st.VIEW, fig
         Panels per row.
     view : (float, float)
         Elevation and azimuth of the view, in degrees.
-    fig : matplotlib.figure.Figure, optional
-        Figure to draw in (cleared first).
-
-    Returns
-    -------
-    fig : matplotlib.figure.Figure
+    {figure}
     axes : tuple of 3D axes, one per grain
 
     Raises

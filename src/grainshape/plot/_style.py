@@ -38,6 +38,32 @@ _FORMATS = ("png", "svg", "pdf")
 
 _FONT = {"title": 10.0, "label": 9.0, "tick": 8.0, "legend": 8.0, "small": 7.0}
 
+#: What every figure function ``f(..., fig=None) -> (fig, axes)`` says of ``fig`` (numpydoc: the
+#: last parameter and the first value returned), written into its docstring by
+#: :func:`figure_docstring`.
+FIGURE_DOC = """fig : matplotlib.figure.Figure, optional
+    Figure to draw in (cleared first).
+
+Returns
+-------
+fig : matplotlib.figure.Figure"""
+
+
+def figure_docstring(func):
+    """Decorator of a figure function: the line ``{figure}`` of its docstring (after the other
+    parameters, before the ``axes`` it returns) becomes :data:`FIGURE_DOC`, at that line's
+    indentation."""
+    if func.__doc__:
+        lines = []
+        for line in func.__doc__.split("\n"):
+            if line.strip() == "{figure}":
+                indent = line[:len(line) - len(line.lstrip())]
+                lines.extend(indent + x if x else x for x in FIGURE_DOC.split("\n"))
+            else:
+                lines.append(line)
+        func.__doc__ = "\n".join(lines)
+    return func
+
 
 def descriptor_label(name: str) -> tuple[str, str, int]:
     """``(human name, symbol, power of the length unit)`` of a descriptor, from the registry

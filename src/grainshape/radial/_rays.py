@@ -379,27 +379,10 @@ class RayScene:
         self._origin = key
 
     def cast(self, directions, *, origin=(0.0, 0.0, 0.0), tolerance: float = 1e-6) -> RaySample:
-        """Distance from ``origin`` to the outermost crossing of the surface along each direction.
-
-        Parameters
-        ----------
-        directions : (M, 3) array_like or DirectionSet
-            Unit directions.
-        origin : (3,) array_like
-            Start of the rays.
-        tolerance : float
-            A ray is ``multiple`` when its innermost crossing is closer than its outermost one
-            by more than ``tolerance`` times the bounding radius of the mesh about ``origin``.
-
-        Returns
-        -------
-        RaySample
-            ``radii (M,)``, ``multiple (M,)``, ``first (M,)``, ``engine``.
-
-        Raises
-        ------
-        StarShapeError, ParameterError
-            As :func:`cast_radii`.
+        """Distance from ``origin`` to the outermost crossing of the surface along each direction:
+        :func:`cast_radii` of this scene's mesh with its engine, without building the scene again
+        (``directions``, ``origin``, ``tolerance``, the :class:`RaySample` returned and the
+        errors raised are those of :func:`cast_radii`, documented there).
         """
         if not (isinstance(tolerance, (int, float)) and np.isfinite(tolerance) and tolerance >= 0):
             raise ParameterError(f"`tolerance` must be a finite number >= 0, got {tolerance!r}")
