@@ -58,7 +58,7 @@ class Preset:
 
     def describe(self) -> str:
         """The preset and every option it sets, e.g. ``"calibrated (normalize=mean_radius,
-        transform=log, calibrate=convexity,sphericity)"``."""
+        transform=log, calibrate=volume,area,...)"``."""
         return f"{self.name} ({options_text(self.options)})"
 
 
