@@ -72,12 +72,23 @@ SCENARIOS = {
     "vertices-1-4": (dict(kind="vertices", levels=(1, 4), noise=0.0, normals=None), {}),
     "vertices-0-3-noise-0.2": (dict(kind="vertices", levels=(0, 3), noise=0.002, normals=None),
                                {}),
+    "vertices-1-4-noise-0.2": (dict(kind="vertices", levels=(1, 4), noise=0.002, normals=None),
+                               {}),
+    # the vertex set of a decimated scanner mesh: most of the surface in large flat triangles
+    # (the stone's own, halved twice), a small part refined 256 times; spacing varying 30 to 45
+    # times between its 5th and 95th percentiles, 20 000 to 30 000 points
+    "scanner-vertices": (dict(kind="vertices", vertex_base=2, levels=(0, 4), refine_power=25.0,
+                              noise=0.0, normals=None), {}),
+    "scanner-vertices-noise-0.2": (dict(kind="vertices", vertex_base=2, levels=(0, 4),
+                                        refine_power=25.0, noise=0.002, normals=None), {}),
     "density-50": (dict(noise=0.005, density_ratio=50.0), {}),
     # the stones that are not star-shaped about their centroid (CONCAVE_STONES)
     "concave-noise-0.2": (dict(noise=0.002), {}),
     "concave-noise-0.5": (dict(noise=0.005, outliers=0.01, normals=None), {}),
     "concave-vertices-0-3-noise-0.2": (dict(kind="vertices", levels=(0, 3), noise=0.002,
                                             normals=None), {}),
+    "concave-scanner-vertices": (dict(kind="vertices", vertex_base=2, levels=(0, 4),
+                                      refine_power=25.0, noise=0.0, normals=None), {}),
 }
 
 

@@ -130,12 +130,18 @@ def simulate_scan(mesh: TriangleMesh, *, kind: str = "points", n_points: int = 3
                   floor: bool = False, cut: float = 0.0, up=(0.0, 0.0, 1.0),
                   holes: int = 0, hole_size: float = 0.002, debris: int = 0,
                   debris_size: float = 0.003, nonmanifold: int = 0, subdivide: int = 2,
-                  levels: tuple[int, int] = (0, 3),
+                  levels: tuple[int, int] = (0, 3), refine_power: float = 1.0,
+                  vertex_base: int = 0,
                   rng: int | np.random.Generator | None = 0) -> SimulatedScan:
     """A realistic, seeded scan of a clean closed mesh (see the module docstring).
 
     ``noise``, ``outliers``, ``cut``, ``hole_size`` and ``debris_size`` are fractions (of d_eq, of
-    the number of points, of the area). ``normals`` is "clean", "noisy" or None.
+    the number of points, of the area). ``normals`` is "clean", "noisy" or None. Vertex sets:
+    ``vertex_base`` midpoint subdivisions of the mesh (the geometry unchanged) before the uneven
+    refinement, whose level follows ``t**refine_power`` (:func:`vertex_set`); ``vertex_base=2,
+    levels=(0, 4), refine_power=25`` makes the vertex set of a decimated scanner mesh (12 000
+    to 31 000 points on the embedded stones, the nearest-neighbour spacing varying 30 to 45
+    times between its 5th and 95th percentiles, the largest 1.8 % to 2 % of the diagonal).
     """
     if kind not in ("points", "mesh", "vertices"):
         raise ParameterError(f"`kind` must be 'points', 'mesh' or 'vertices', got {kind!r}")
@@ -147,7 +153,8 @@ def simulate_scan(mesh: TriangleMesh, *, kind: str = "points", n_points: int = 3
     rng = np.random.default_rng(rng)
     params = dict(kind=kind, n_points=n_points, noise=noise, outliers=outliers,
                   density_ratio=density_ratio, normals=normals, floor=floor, cut=cut,
-                  holes=holes, debris=debris, nonmanifold=nonmanifold, levels=tuple(levels))
+                  holes=holes, debris=debris, nonmanifold=nonmanifold, levels=tuple(levels),
+                  refine_power=refine_power, vertex_base=vertex_base)
     v0, f0 = np.asarray(mesh.vertices, float), np.asarray(mesh.faces, np.int64)
     up = np.asarray(up, float) / np.linalg.norm(up)
     area0, fn0 = _face_geometry(v0, f0)
@@ -159,7 +166,10 @@ def simulate_scan(mesh: TriangleMesh, *, kind: str = "points", n_points: int = 3
     look = _unit(rng)  # the side seen best
 
     if kind == "vertices":
-        pts, nrm = vertex_set(v0, f0, levels, look)
+        if not (np.isfinite(refine_power) and refine_power > 0):
+            raise ParameterError(f"`refine_power` must be a number > 0, got {refine_power!r}")
+        vb, fb = subdivide_mesh(v0, f0, int(vertex_base)) if vertex_base else (v0, f0)
+        pts, nrm = vertex_set(vb, fb, levels, look, refine_power)
         pts = pts + (sigma * rng.standard_normal(len(pts)))[:, None] * nrm
         perm = rng.permutation(len(pts))
         pts, nrm, faces = pts[perm], nrm[perm], None
@@ -273,12 +283,15 @@ def simulate_scan(mesh: TriangleMesh, *, kind: str = "points", n_points: int = 3
     return SimulatedScan(pts, None if normals is None else nrm, colours, faces, mesh, params)
 
 
-def vertex_set(vertices, faces, levels, look):
+def vertex_set(vertices, faces, levels, look, power=1.0):
     """Points of an uneven regular refinement of every triangle and their (face) normals.
 
-    The level of a triangle goes from ``levels[0]`` to ``levels[1]`` with the position of its
-    centroid along ``look`` (the side seen best gets the finest triangles). Points shared by
-    neighbouring triangles (corners, edge points of equal levels) are listed once.
+    The level of a triangle goes from ``levels[0]`` to ``levels[1]`` as ``t**power``, ``t`` in
+    [0, 1] the position of its centroid along ``look`` (the side seen best gets the finest
+    triangles; a large ``power`` keeps most of the surface at ``levels[0]`` and refines a small
+    part of it only, as a scanner's decimation leaves large flat triangles over most of a grain
+    and dense ones where it saw detail). Points shared by neighbouring triangles (corners, edge
+    points of equal levels) are listed once.
     """
     v, f = np.asarray(vertices, float), np.asarray(faces, np.int64)
     area, fn = _face_geometry(v, f)
@@ -286,7 +299,7 @@ def vertex_set(vertices, faces, levels, look):
     t = (cent - cent.mean(axis=0)) @ look
     t = (t - t.min()) / max(float(np.ptp(t)), 1e-300)
     lo, hi = int(levels[0]), int(levels[1])
-    level = np.rint(lo + t * (hi - lo)).astype(int)
+    level = np.rint(lo + t ** power * (hi - lo)).astype(int)
     pts, nrm = [v], [_vertex_normals(v, f, area, fn)]
     for lev in range(max(lo, 1), hi + 1):  # one block per level (a few)
         sel = np.flatnonzero(level == lev)
