@@ -42,6 +42,8 @@ _MIN_CELLS, _MAX_CELLS = 48, 200
 _ORIENT_K = 10
 _PLANE_K = 12
 _STEP = 1.5       # grid step = _STEP x the median point spacing
+_QUAD_K = 12      # neighbours of each point's quadric
+_RIDGE = 1e-3     # ridge of the quadric fits, relative to the mean squared tangential offset
 
 
 @dataclass(frozen=True)
@@ -77,10 +79,7 @@ def surface_points(points: np.ndarray, seeds: np.ndarray | None = None, *, k: in
     dist, nb = cKDTree(points).query(points, k=k + 1)
     s3 = dist[:, 3]
     mean8 = dist[:, 1:9].mean(axis=1)
-    q = points[nb[:, 1:]]
-    c = q.mean(axis=1)
-    _, vec = np.linalg.eigh(np.einsum("nki,nkj->nij", q - c[:, None], q - c[:, None]))
-    height = np.abs(np.einsum("ni,ni->n", points - c, vec[:, :, 0]))
+    height = _plane_height(points, points, nb)
     sigma = 1.4826 * float(np.median(height))
     isolated = s3 > 3.0 * np.median(s3[nb[:, 1:]], axis=1)
     on = ~(isolated | (height > np.maximum(4.0 * sigma, 0.5 * s3)))
@@ -95,6 +94,63 @@ def surface_points(points: np.ndarray, seeds: np.ndarray | None = None, *, k: in
         linked[lab[seeds & on]] = True
         on &= linked[lab]
     return on, mean8
+
+
+def _plane_height(x, points, nb):
+    """Distance of each ``x`` to the principal-component plane of its neighbours ``nb[:, 1:]``."""
+    q = points[nb[:, 1:]]
+    c = q.mean(axis=1)
+    _, vec = np.linalg.eigh(np.einsum("nki,nkj->nij", q - c[:, None], q - c[:, None]))
+    return np.abs(np.einsum("ni,ni->n", x - c, vec[:, :, 0]))
+
+
+def on_surface(points: np.ndarray, which: np.ndarray, seeds: np.ndarray, *,
+               k: int = _PLANE_K) -> np.ndarray:
+    """(M,) bool: whether the points ``which`` (indices) pass the tests of
+    :func:`surface_points`: not isolated, on their neighbours' plane, and linked to a seed.
+
+    Only the points asked about and their neighbours are looked at: the links are those of the
+    points asked about to their 8 nearest neighbours, and a neighbour that is a seed (``seeds``,
+    (N,) bool) and not asked about is taken to be on the surface; the noise ``sigma`` is the
+    robust scale of the heights of at most 2000 points spread through the cloud. A quick count
+    of the points off a fit that are on the grain's surface, for clouds whose fit leaves few.
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+    from scipy.spatial import cKDTree
+
+    which = np.asarray(which, dtype=np.int64)
+    n = len(points)
+    k = min(k, n - 1)
+    if not len(which):
+        return np.zeros(0, bool)
+    tree = cKDTree(points)
+    sample = np.arange(0, n, max(1, n // 2000))
+    ds, ns = tree.query(points[sample], k=k + 1)
+    sigma = 1.4826 * float(np.median(_plane_height(points[sample], points, ns)))
+    dist, nb = tree.query(points[which], k=k + 1)
+    height = _plane_height(points[which], points, nb)
+    s3 = dist[:, 3]
+    around = np.unique(nb[:, 1:])
+    s3_all = np.zeros(n)
+    s3_all[around] = tree.query(points[around], k=4)[0][:, 3]
+    isolated = s3 > 3.0 * np.median(s3_all[nb[:, 1:]], axis=1)
+    on = ~(isolated | (height > np.maximum(4.0 * sigma, 0.5 * s3)))
+    # links: asked-about points that pass to their neighbours, seeds or passing asked-about
+    on_all = np.asarray(seeds, bool).copy()
+    on_all[which] = on
+    s3_all[which] = s3
+    i = np.repeat(which, 8)
+    j = nb[:, 1:9].ravel()
+    ok = on_all[i] & on_all[j] & (dist[:, 1:9].ravel() <= 3.0 * np.minimum(s3_all[i],
+                                                                          s3_all[j]))
+    _, lab = connected_components(coo_matrix((np.ones(int(ok.sum())), (i[ok], j[ok])),
+                                             shape=(n, n)), directed=False)
+    asked = np.zeros(n, bool)
+    asked[which] = True
+    linked = np.zeros(lab.max() + 1, bool)
+    linked[lab[seeds & ~asked]] = True
+    return on & linked[lab[which]]
 
 
 def orient_normals(points: np.ndarray, normals: np.ndarray, *, k: int = _ORIENT_K,
@@ -146,13 +202,55 @@ def orient_normals(points: np.ndarray, normals: np.ndarray, *, k: int = _ORIENT_
     return out, int(parity.sum())
 
 
-def _imls(x, pts, nrm, width, tree):
-    """Implicit moving-least-squares signed distance at the points ``x``."""
+def _frames(nrm):
+    """(N, 2, 3) two unit tangents orthogonal to each unit normal."""
+    a = np.where((np.abs(nrm[:, 0]) < 0.9)[:, None], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0])
+    t1 = np.cross(nrm, a)
+    t1 /= np.linalg.norm(t1, axis=1, keepdims=True)
+    return np.stack([t1, np.cross(nrm, t1)], axis=1)
+
+
+def point_quadrics(pts, nrm, nb):
+    """(N, 2, 3) tangent frames and (N, 3) curvature terms of each point's osculating quadric.
+
+    The height ``z`` of each neighbour ``nb[i, 1:]`` above the tangent plane of point ``i``
+    (normal ``nrm[i]``, through ``p_i``) is fitted by least squares as
+    ``q(t) = c0 t1^2 + c1 t1 t2 + c2 t2^2`` of its tangential offset ``t``, with a small ridge
+    (``_RIDGE`` of the mean squared offset) so that collinear neighbours give a flat quadric.
+    """
+    fr = _frames(nrm)
+    d = pts[nb[:, 1:]] - pts[:, None, :]
+    z = np.einsum("nkj,nj->nk", d, nrm)
+    t = np.einsum("nkj,naj->nka", d, fr)
+    a = np.stack([t[..., 0] ** 2, t[..., 0] * t[..., 1], t[..., 1] ** 2], axis=-1)
+    ata = np.einsum("nki,nkj->nij", a, a)
+    scale = np.einsum("nii->n", ata) / 3.0
+    ata += (_RIDGE * scale + 1e-300)[:, None, None] * np.eye(3)
+    c = np.linalg.solve(ata, np.einsum("nki,nk->ni", a, z)[..., None])[..., 0]
+    return fr, c
+
+
+def _imls(x, pts, nrm, width, tree, quad=None):
+    """Implicit moving-least-squares signed distance at the points ``x``.
+
+    Each point contributes its signed distance along its normal to its tangent plane, less
+    the height of its osculating quadric at the tangential offset (``quad``, from
+    :func:`point_quadrics`): the distance to the point's curved surface, not to its plane, so
+    that the zero set follows the curvature of the points instead of bulging beyond them
+    between sparse points (the plane of a point lies outside a convex surface everywhere
+    but at the point).
+    """
     k = min(_IMLS_K, len(pts))
     d, nb = tree.query(x, k=k)
     z = (d / width[nb]) ** 2
     w = np.exp(-(z - z.min(axis=1, keepdims=True)))
-    plane = np.einsum("nkj,nkj->nk", nrm[nb], x[:, None, :] - pts[nb])
+    off = x[:, None, :] - pts[nb]
+    plane = np.einsum("nkj,nkj->nk", nrm[nb], off)
+    if quad is not None:
+        fr, c = quad
+        t = np.einsum("nkj,nkaj->nka", off, fr[nb])
+        plane = plane - (c[nb, 0] * t[..., 0] ** 2 + c[nb, 1] * t[..., 0] * t[..., 1]
+                         + c[nb, 2] * t[..., 1] ** 2)
     return (w * plane).sum(axis=1) / w.sum(axis=1)
 
 
@@ -197,6 +295,7 @@ def implicit_surface(points, normals, spacing, *, noise: float = 0.0, where: str
         nrm = np.asarray(normals, dtype=np.float64)
         nrm = nrm / np.maximum(np.linalg.norm(nrm, axis=1, keepdims=True), 1e-300)
         nrm = np.where((np.einsum("ij,ij->i", nrm, pca) < 0)[:, None], -nrm, nrm)
+    quad = point_quadrics(pts, nrm, nb[:, :_QUAD_K + 1])
     spacing = np.asarray(spacing, dtype=np.float64)
     width = np.maximum(_WIDTH * spacing, _NOISE_WIDTH * noise)
     lo, hi = pts.min(axis=0), pts.max(axis=0)
@@ -217,7 +316,7 @@ def implicit_surface(points, normals, spacing, *, noise: float = 0.0, where: str
     grid = np.indices(cells).reshape(3, -1).T
     nodes_near = origin + step * grid[near]
     values = np.zeros(len(grid))
-    values[near] = _imls(nodes_near, pts, nrm, width, tree)
+    values[near] = _imls(nodes_near, pts, nrm, width, tree, quad)
     # the other nodes: one sign per connected region of the grid
     lab, n_lab = ndimage.label(~near.reshape(cells))
     lab = lab.ravel()
@@ -232,7 +331,8 @@ def implicit_surface(points, normals, spacing, *, noise: float = 0.0, where: str
         starts = np.searchsorted(lab[order], inner)
         probe = order[np.minimum(starts[:, None] + np.arange(5)[None, :], len(order) - 1)]
         same = lab[probe] == inner[:, None]
-        fp = _imls(origin + step * grid[probe.ravel()], pts, nrm, width, tree).reshape(probe.shape)
+        fp = _imls(origin + step * grid[probe.ravel()], pts, nrm, width, tree,
+                  quad).reshape(probe.shape)
         sign[inner] = np.where((np.sign(fp) * same).sum(axis=1) < 0, -1.0, 1.0)
     values[~near] = float(reach.max()) * sign[lab[~near]]
     values = values.reshape(cells)
