@@ -46,9 +46,7 @@ def test_uneven_vertex_sets_are_neither_stripped_nor_refused(i, levels):
     """The vertices of a stone refined 1 to 64 times more on one side than on the other (level 0:
     triangles with their 3 corners only), exact or with 0.2 % noise."""
     truth = stones()[i]
-    # with noise, the 64-fold refinement (1, 4) is out of reach: stone 101 comes out of the fit
-    # with its area 3.9 % high and its sphericity 3.1 % low (docs/scans.md, "Not done")
-    for noise in (0.0, 0.002) if levels == (0, 3) else (0.0,):
+    for noise in (0.0, 0.002):
         scan = simulate_scan(truth, kind="vertices", levels=levels, noise=noise, normals=None,
                              rng=i)
         d = np.sort(np.linalg.norm(scan.points[:, None] - scan.points[None, :200], axis=2),
@@ -135,3 +133,121 @@ def test_implicit_surface_asked_for_on_a_star_shaped_stone_agrees_with_the_fit()
     assert _within(_errors(a, truth)) and _within(_errors(b, truth))
     va, vb = mass_properties(check_mesh(a)).volume[0], mass_properties(b).volume[0]
     assert va == pytest.approx(vb, rel=0.01)
+
+
+@pytest.mark.parametrize("n, axes, old_bulge", [(600, (1.0, 1.0, 1.0), 0.036),
+                                                (600, (1.5, 1.0, 0.6), 0.042),
+                                                (2000, (1.5, 1.0, 0.6), 0.010)])
+def test_implicit_surface_of_sparse_points_follows_their_curvature(n, axes, old_bulge):
+    """Exact points with exact normals on a sphere and an ellipsoid, a few hundred of them (the
+    spacing a fifth of the radius): the zero set of the distance to each point's osculating
+    quadric holds the volume within 0.5 %; to each point's tangent plane it bulged out between
+    the points by ``old_bulge`` (+3.6 %, +4.2 %, +1.0 %)."""
+    from scipy.spatial import cKDTree
+
+    from grainshape import TriangleMesh
+    from grainshape.io._implicit import implicit_surface
+
+    k = np.arange(n) + 0.5
+    phi, th = np.arccos(1 - 2 * k / n), np.pi * (1 + 5 ** 0.5) * k
+    u = np.c_[np.cos(th) * np.sin(phi), np.sin(th) * np.sin(phi), np.cos(phi)]
+    pts = u * axes
+    nrm = u / np.array(axes)
+    nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
+    spacing = cKDTree(pts).query(pts, k=9)[0][:, 1:].mean(axis=1)
+    imp = implicit_surface(pts, nrm, spacing)
+    mesh = check_mesh(TriangleMesh(imp.vertices, imp.faces))
+    exact = 4 / 3 * np.pi * np.prod(axes)
+    assert mass_properties(mesh).volume[0] == pytest.approx(exact, rel=0.005)
+    assert old_bulge > 0.005  # what the test guards against
+
+
+@pytest.mark.parametrize("i", [0, 12])
+def test_implicit_surface_of_a_coarse_vertex_set_keeps_the_volume_of_its_mesh(i):
+    """The implicit surface of the vertices of a stone refined unevenly (level 0: the stone's
+    own 1000 flat triangles, their corners only), asked for: the volume of the closed mesh of
+    the same stone within 0.6 % (the tangent-plane distance made it 1.8 % to 2.0 % high)."""
+    truth = stones()[i]
+    scan = simulate_scan(truth, kind="vertices", levels=(0, 3), noise=0.0, normals=None, rng=i)
+    mesh, rep = surface_from_scan(scan.points, surface="implicit")
+    assert rep.surface == "implicit"
+    v, t = mass_properties(check_mesh(mesh)).volume[0], mass_properties(truth).volume[0]
+    assert v == pytest.approx(t, rel=0.006)
+
+
+@pytest.mark.parametrize("i", [0, 54])
+def test_vertex_sets_of_decimated_scanner_meshes_are_read_within_the_targets(i):
+    """The vertex set of a decimated scanner mesh: most of the stone in large flat triangles
+    (each of its own split in 4 twice, their corners only), a small part refined 256 times:
+    10 000 to 45 000 points whose nearest-neighbour spacing varies more than 25 times between
+    its 5th and 95th percentiles; exact, and with 0.2 % noise. None is refused, none stripped;
+    stone 54 is the most concave of the embedded stones."""
+    from scipy.spatial import cKDTree
+
+    truth = stones()[i]
+    for noise in (0.0, 0.002):
+        scan = simulate_scan(truth, kind="vertices", vertex_base=2, levels=(0, 4),
+                             refine_power=25.0, noise=noise, normals=None, rng=i)
+        if noise == 0.0:  # (the noise blurs the densest spacings)
+            d = cKDTree(scan.points).query(scan.points, k=2)[0][:, 1]
+            assert np.percentile(d, 95) > 25 * np.percentile(d, 5)
+        assert 10_000 < len(scan.points) < 45_000
+        mesh, rep = surface_from_scan(scan.points)
+        cl = clean_points(scan.points)
+        assert cl.stray_points + cl.debris_points <= 0.002 * len(scan.points)
+        assert rep.filled_fraction < 0.02, rep
+        e = _errors(mesh, truth)
+        assert _within(e), (noise, rep.surface, e)
+
+
+def test_off_share_counts_the_surface_a_point_samples():
+    """The share of the sampled surface off the radial fit weighs each point by its spacing
+    squared: 10 sparse points 10 times farther apart than 1000 dense ones stand for as much
+    surface as 1000 of them."""
+    from grainshape.io._scan import _off_share
+
+    spacing = np.r_[np.full(1000, 0.1), np.full(10, 1.0)]
+    off = np.r_[np.zeros(1000, bool), np.ones(10, bool)]
+    assert off.mean() < 0.01
+    assert _off_share(off, spacing) == pytest.approx(10 / 20)
+    among = np.r_[np.ones(1000, bool), np.ones(5, bool), np.zeros(5, bool)]
+    assert _off_share(off, spacing, among) == pytest.approx(5 / 15)
+
+
+def test_star_mesh_that_bridges_is_not_taken_for_a_clean_vertex_set():
+    """Stone 60, 0.1 % of whose directions cross the surface twice: the exact vertex set of a
+    decimated scanner mesh passes the star triangulation's own checks, but 10 % of that mesh's
+    area lies in triangles bridging 4 local spacings and more (its area 8 % high). The auto rule
+    leaves it for the implicit surface, within the targets; a star-shaped stone keeps its star
+    mesh."""
+    from grainshape.io import surface_from_points
+    from grainshape.io._scan import STAR_BRIDGING, _bridging_share
+
+    for i, star in ((60, False), (12, True)):
+        truth = stones()[i]
+        scan = simulate_scan(truth, kind="vertices", vertex_base=2, levels=(0, 4),
+                             refine_power=25.0, noise=0.0, normals=None, rng=i)
+        cl = clean_points(scan.points)
+        share = _bridging_share(surface_from_points(cl.points), cl.points, cl.spacing)
+        assert (share <= STAR_BRIDGING) == star, share
+        mesh, rep = surface_from_scan(scan.points)
+        assert (rep.surface == "star") == star, rep.surface_reason
+        assert _within(_errors(mesh, truth)), (i, rep.surface, _errors(mesh, truth))
+
+
+def test_quick_on_surface_test_agrees_with_the_cloud_wide_one():
+    """The points off a radial fit that :func:`on_surface` keeps (their own neighbourhoods
+    only) are those that :func:`surface_points` keeps (every point's), to within a few: 1 % stray
+    points, half in the bounding box, half flying 2 % to 10 % of d_eq off the surface."""
+    from grainshape.io import fit_radial_surface
+    from grainshape.io._implicit import on_surface, surface_points
+
+    scan = simulate_scan(stones()[8], noise=0.005, outliers=0.01, rng=8)
+    cl = clean_points(scan.points, scan.normals)
+    fit = fit_radial_surface(cl.points, normals=cl.normals)
+    idx = np.flatnonzero(fit.off)
+    seeds = fit.inlier & ~fit.off
+    full = surface_points(cl.points, seeds)[0][idx]
+    quick = on_surface(cl.points, idx, seeds)
+    assert len(idx) > 50 and full.sum() < 0.2 * len(idx)  # most are stray
+    assert (quick != full).sum() <= max(2, 0.02 * len(idx))

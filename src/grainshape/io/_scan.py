@@ -68,6 +68,12 @@ STAR_NOISE = 1e-3
 STAR_EXACT = 5e-4
 #: auto rule: ... and when the cleaning removed at most this share of the points
 STAR_REMOVED = 1e-3
+#: auto rule: ... and when at most this share of its area lies in triangles that bridge (an
+#: edge longer than STAR_BRIDGE_EDGE times the larger local spacing of its ends; at most 2.3 %
+#: on the vertex sets of the star-shaped test stones, 9.8 % on a stone 0.1 % of whose
+#: directions cross the surface twice, whose star mesh comes out with its area 8 % high)
+STAR_BRIDGING = 0.03
+STAR_BRIDGE_EDGE = 4.0
 _FLAT = 1e-3  # smallest / largest principal extent below which a cloud is flat
 
 
@@ -87,7 +93,7 @@ class ScanReport:
         filled), "mesh+fit" (re-surfaced by the fit), "implicit" (the implicit surface of a
         concave grain's points), "mesh+implicit".
     surface_reason : str
-        Why that surface: e.g. "3.2% of the points lie off the radial fit (more than 1%): the
+        Why that surface: e.g. "3.2% of the sampled surface lies off the radial fit (more than 1%): the
         grain is not star-shaped about its centroid".
     normals : str
         "file", "estimated" or "" (meshes).
@@ -218,7 +224,7 @@ def _surface_of_points(points, normals, *, surface, floor, max_filled, name, sou
     if star is not None:
         return star, ScanReport(surface="star", surface_reason=(
             "a clean vertex set: the star triangulation through the points"), **{**base, "normals": ""})
-    off = 0.0 if fit is None else float(fit.off.mean())
+    off = 0.0 if fit is None else _off_surface_share(cl, fit)
     grain = None
     few = fit is not None and surface == "auto" and len(cl.points) < IMPLICIT_MIN_POINTS
     if surface != "fit" and not few and (fit is None or surface == "implicit" or off > OFF_LIMIT):
@@ -226,15 +232,16 @@ def _surface_of_points(points, normals, *, surface, floor, max_filled, name, sou
         from ._implicit import surface_points
 
         grain, spacing8 = surface_points(cl.points, None if fit is None else fit.inlier & ~fit.off)
-        off = 0.0 if fit is None else float((fit.off & grain).sum() / max(grain.sum(), 1))
+        off = 0.0 if fit is None else _off_share(fit.off, cl.spacing, grain)
     if surface != "fit" and not few and (fit is None or surface == "implicit" or off > OFF_LIMIT):
         if surface == "implicit":
             reason = "asked for (surface='implicit')"
         elif fit is None:
             reason = f"the radial fit describes no surface through the points ({refusal})"
         else:
-            reason = (f"{100 * off:.1f}% of the points lie off the radial fit (more than "
-                      f"{100 * OFF_LIMIT:g}%): the grain is not star-shaped about its centroid")
+            reason = (f"{100 * off:.1f}% of the sampled surface lies off the radial fit "
+                      f"(more than {100 * OFF_LIMIT:g}%): the grain is not star-shaped about its "
+                      "centroid, or has edges the fit rounds between sparse points")
         try:
             return _implicit(cl, grain, spacing8, fit, base, reason, max_filled=max_filled,
                              name=name, source=source, unit=unit, where=where, floor=floor)
@@ -257,13 +264,44 @@ def _surface_of_points(points, normals, *, surface, floor, max_filled, name, sou
             f"points removed, {rejected} rejected by the robust weights)")
     mesh = TriangleMesh(fit.vertices, fit.faces, name=name, unit=unit, source=source,
                         notes=(note,))
-    reason = failed or (f"the points lie on one radial surface ({100 * off:.2f}% off it, at "
-                        f"most {100 * OFF_LIMIT:g}%)" if not few or off <= OFF_LIMIT else
-                        f"{100 * off:.1f}% of the points lie off the radial fit, but "
+    reason = failed or (f"the points lie on one radial surface ({100 * off:.2f}% of the sampled "
+                        f"surface off it, at most {100 * OFF_LIMIT:g}%)"
+                        if not few or off <= OFF_LIMIT else
+                        f"{100 * off:.1f}% of the sampled surface lies off the radial fit, but "
                         f"{len(cl.points)} points are too few for the implicit surface (at least "
                         f"{IMPLICIT_MIN_POINTS})")
     return mesh, ScanReport(surface="fit", surface_reason=reason,
                             outliers_removed=cl.stray_points + rejected, **base)
+
+
+def _off_share(off, spacing, among=None):
+    """Share of the sampled surface whose points lie off the radial fit.
+
+    Each point stands for the area around it, ``spacing**2`` (its local spacing squared), so
+    that a few vertices of a sparse region (a scanner mesh's large triangles) that the fit
+    misses count for the surface they span, as many dense points would; ``among``: the points
+    counted (the grain's surface, stray points aside).
+    """
+    a = np.asarray(spacing, dtype=np.float64) ** 2
+    if among is not None:
+        a = a * among
+    total = float(a.sum())
+    return float((a * off).sum() / total) if total > 0 else 0.0
+
+
+def _off_surface_share(cl, fit):
+    """:func:`_off_share` among the points of the grain's surface, by the tests of the points off
+    the fit only (:func:`~grainshape.io._implicit.on_surface`): the stray points they leave out
+    are taken out of the count and of the surface (the fit's decision, made without the
+    cloud-wide tests of the implicit surface)."""
+    from ._implicit import on_surface
+
+    idx = np.flatnonzero(fit.off)
+    if not len(idx):
+        return 0.0
+    keep = np.ones(len(cl.points), bool)
+    keep[idx[~on_surface(cl.points, idx, fit.inlier & ~fit.off)]] = False
+    return _off_share(fit.off, cl.spacing, keep)
 
 
 def _radial_fit(cl, surface, where):
@@ -294,7 +332,27 @@ def _clean_vertex_set(cl, fit, removed, n_in, surface, name, source, unit):
     if fit is not None and not exact and _area(star.vertices, star.faces) > (
             1 + STAR_ROUGHNESS) * _area(fit.vertices, fit.faces):
         return None
+    if _bridging_share(star, cl.points, cl.spacing) > STAR_BRIDGING:
+        return None
     return star
+
+
+def _bridging_share(mesh, points, spacing):
+    """Share of a star mesh's area in triangles with an edge longer than ``STAR_BRIDGE_EDGE``
+    times the larger local spacing of its two ends: triangles that bridge between parts of the
+    surface that are not neighbours (the triangulation of the directions of a grain that is not
+    quite star-shaped, or seen at a grazing angle)."""
+    from scipy.spatial import cKDTree
+
+    v, f = np.asarray(mesh.vertices), np.asarray(mesh.faces)
+    d, j = cKDTree(points).query(v, k=1)
+    s = np.where(d <= 1e-9 * float(np.linalg.norm(np.ptp(points, axis=0))), spacing[j], np.inf)
+    e = np.stack([np.linalg.norm(v[f[:, k]] - v[f[:, (k + 1) % 3]], axis=1)
+                  / np.maximum(s[f[:, k]], s[f[:, (k + 1) % 3]]) for k in range(3)])
+    area = 0.5 * np.linalg.norm(np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]]),
+                                axis=1)
+    total = float(area.sum())
+    return float(area[(e > STAR_BRIDGE_EDGE).any(axis=0)].sum() / total) if total > 0 else 0.0
 
 
 def _check_unseen(filled, largest, max_filled, what, where, cl=None, floor="auto"):
