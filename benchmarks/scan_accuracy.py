@@ -15,9 +15,11 @@ Usage::
     nice .venv/bin/python benchmarks/scan_accuracy.py --every 1       # all 132 stones
     nice .venv/bin/python benchmarks/scan_accuracy.py --scenarios noise-0.2,mesh-all
     nice .venv/bin/python benchmarks/scan_accuracy.py --speed         # the speed rows only
+    nice .venv/bin/python benchmarks/scan_accuracy.py --s3            # S3 only (1 core)
 
 Speed rows: S1, one 30 000-point PLY cloud (0.5 % noise, 1 % stray points, normals) to a measured
-grain (load_scan + descriptors) on one core (BLAS limited to one thread), median of 5 runs;
+grain (load_scan + descriptors) on one core (BLAS limited to one thread), median of 5 runs
+(S3 is pinned to one core, as ``taskset -c 0``, and prints its cpu time and the load beside);
 S2, a batch of 8 such files with load_grains, --jobs 1 and 2; S3, a 40 000-point cloud (the issue's
 target: at most 2 s on one core); S4, a 40 000-point cloud of a concave stone (implicit surface).
 The ``concave-*`` scenarios run on the stones that are not star-shaped about their centroid
@@ -162,7 +164,19 @@ def summarize(name, rows, refused, times, surfaces, n) -> list[str]:
     return cells
 
 
-def speed_rows(folder) -> list[str]:
+def _s3_row(wall, cpu, load) -> str:
+    """The S3 row: wall and cpu times of the runs on one core, and the load beside them."""
+    mw, mcpu = statistics.median(wall), statistics.median(cpu)
+    verdict = ("met" if mw <= 2 else
+               f"{'met in cpu time' if mcpu <= 2 else 'NOT met'}; wall {mw / mcpu:.1f} x cpu: "
+               f"the core is shared (load {load:.1f} on {os.cpu_count()} cores)")
+    return (f"| S3 | one 40 400-point PLY cloud (0.5 % noise, 1 % stray, normals) -> measured "
+            f"grain, pinned to 1 core | wall {mw:.2f} s (runs {', '.join(f'{x:.2f}' for x in wall)})"
+            f"; cpu {mcpu:.2f} s (runs {', '.join(f'{x:.2f}' for x in cpu)}) | <= 2 s | "
+            f"{verdict} |")
+
+
+def speed_rows(folder, only_s3=False) -> list[str]:
     from grainshape.datasets import stones
     from grainshape.geometry import descriptors
     from grainshape.io import load_grains, load_scan
@@ -187,27 +201,35 @@ def speed_rows(folder) -> list[str]:
 
         one()  # warm-up: imports, the direction spheres
         t = []
-        for _ in range(5):
+        for _ in range(0 if only_s3 else 5):
             t0 = time.perf_counter()
             one()
             t.append(time.perf_counter() - t0)
         t40, tc, cpu40 = [], [], []
-        for _ in range(5):
-            t0, c0 = time.perf_counter(), time.process_time()
+        cores = os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else None
+        if cores:  # S3 on one core (as `taskset -c N`): the process cannot use a second one
+            os.sched_setaffinity(0, {min(cores)})
+        load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+        try:
             big()
-            t40.append(time.perf_counter() - t0)
-            cpu40.append(time.process_time() - c0)
+            for _ in range(5):
+                t0, c0 = time.perf_counter(), time.process_time()
+                big()
+                t40.append(time.perf_counter() - t0)
+                cpu40.append(time.process_time() - c0)
+        finally:
+            if cores:
+                os.sched_setaffinity(0, cores)
+        if only_s3:
+            return [_s3_row(t40, cpu40, load)]
         for _ in range(3):
             t0 = time.perf_counter()
             mesh, rep = load_scan(concave_path, unit="cm")
             descriptors([mesh])
             tc.append(time.perf_counter() - t0)
         assert rep.surface == "implicit"
-    m40, mc = statistics.median(t40), statistics.median(tc)
-    out.append(f"| S3 | one 40 400-point PLY cloud (0.5 % noise, 1 % stray, normals) -> measured "
-               f"grain, 1 core | {m40:.2f} s (runs {', '.join(f'{x:.2f}' for x in t40)}; cpu "
-               f"{statistics.median(cpu40):.2f} s) | <= 2 s | "
-               f"{'met' if m40 <= 2 else 'NOT met'} |")
+    mc = statistics.median(tc)
+    out.append(_s3_row(t40, cpu40, load))
     out.append(f"| S4 | one 40 000-point cloud of a concave stone (stone_054, implicit surface) "
                f"-> measured grain, 1 core | {mc:.2f} s (runs {', '.join(f'{x:.2f}' for x in tc)}) "
                "| | |")
@@ -256,15 +278,17 @@ def main(argv=None) -> int:
     ap.add_argument("--scenarios", default=",".join(SCENARIOS),
                     help="comma-separated scenario names (default all)")
     ap.add_argument("--speed", action="store_true", help="only the speed rows")
+    ap.add_argument("--s3", action="store_true",
+                    help="only the S3 speed row (40 000 points, pinned to one core)")
     ap.add_argument("--bottom-sweep", action="store_true",
                     help="only the missing-bottom sweep of meshes (the --max-hole default)")
     args = ap.parse_args(argv)
     for line in environment():
         print(line)
     with tempfile.TemporaryDirectory() as folder:
-        if args.speed:
+        if args.speed or args.s3:
             print("\n| row | work | time | target | |\n|---|---|---|---|---|")
-            for line in speed_rows(folder):
+            for line in speed_rows(folder, only_s3=args.s3):
                 print(line, flush=True)
             return 0
         indices = list(range(0, 132, args.every))
