@@ -16,15 +16,12 @@ the processes, CPU the median user + system time of the child process (all its t
 from __future__ import annotations
 
 import os
-import resource
 import statistics
-import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
-from _harness import Row
+from _harness import Row, run_timed
 
 GRAINSHAPE = [sys.executable, "-m", "grainshape.cli"]
 
@@ -46,14 +43,9 @@ def _env() -> dict:
 
 def _run(args: list[str]) -> tuple[float, float]:
     """(wall, CPU) seconds of one ``grainshape ARGS`` process; raises when it fails."""
-    before = resource.getrusage(resource.RUSAGE_CHILDREN)
-    t0 = time.perf_counter()
-    done = subprocess.run(GRAINSHAPE + args, capture_output=True, text=True, env=_env())
-    wall = time.perf_counter() - t0
-    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    wall, cpu, done = run_timed(GRAINSHAPE + args, _env(), capture_output=True)
     if done.returncode != 0:
         raise RuntimeError(f"grainshape {' '.join(args)} failed: {done.stderr.strip()[-300:]}")
-    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     return wall, cpu
 
 

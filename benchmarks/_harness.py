@@ -11,16 +11,51 @@ from __future__ import annotations
 
 import contextlib
 import gc
+import hashlib
 import os
+import pickle
 import platform
+import resource
 import statistics
+import subprocess
 import sys
 import time
 import tracemalloc
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
+
+
+class Cache:
+    """Pickles in a folder, keyed by a string (hashed); written atomically."""
+
+    def __init__(self, folder):
+        self.folder = Path(folder)
+        self.folder.mkdir(parents=True, exist_ok=True)
+
+    def get(self, key: str, compute):
+        path = self.folder / f"{hashlib.sha1(key.encode()).hexdigest()[:16]}.pkl"
+        if path.exists():
+            return pickle.loads(path.read_bytes())
+        value = compute()
+        tmp = path.with_suffix(".tmp")
+        tmp.write_bytes(pickle.dumps(value))
+        tmp.replace(path)
+        return value
+
+
+def run_timed(cmd: list[str], env: dict, **kwargs) -> tuple[float, float, object]:
+    """``(wall, CPU, completed process)`` of one child process ``cmd`` (CPU: user + system of
+    the child, from ``getrusage``); ``kwargs`` go to ``subprocess.run``."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    done = subprocess.run(cmd, env=env, text=True, **kwargs)
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return wall, cpu, done
 
 
 @dataclass

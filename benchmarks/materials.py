@@ -35,7 +35,6 @@ from __future__ import annotations
 
 import argparse
 import hashlib
-import pickle
 import sys
 import time
 from pathlib import Path
@@ -44,28 +43,12 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+from _harness import Cache  # noqa: E402
+
 SEVEN = ("volume", "area", "mean_radius", "elongation", "flatness", "sphericity", "convexity")
 SHORT = {"volume": "V", "area": "S", "mean_radius": "R_m", "elongation": "I/L",
          "flatness": "S/I", "sphericity": "sph", "convexity": "conv"}
 MATERIAL_NAMES = ("stones", "crushed", "gravel", "angular")
-
-
-class Cache:
-    """Pickles in a folder, keyed by a string (hashed); written atomically."""
-
-    def __init__(self, folder: Path):
-        self.folder = Path(folder)
-        self.folder.mkdir(parents=True, exist_ok=True)
-
-    def get(self, key: str, compute):
-        path = self.folder / f"{hashlib.sha1(key.encode()).hexdigest()[:16]}.pkl"
-        if path.exists():
-            return pickle.loads(path.read_bytes())
-        value = compute()
-        tmp = path.with_suffix(".tmp")
-        tmp.write_bytes(pickle.dumps(value))
-        tmp.replace(path)
-        return value
 
 
 def _calibration_source() -> str:

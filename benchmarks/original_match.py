@@ -29,14 +29,13 @@ set at 10,000 directions takes about half an hour on a busy 2-core machine.
 from __future__ import annotations
 
 import argparse
-import hashlib
 import json
-import pickle
 import time
 from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
+from _harness import Cache
 
 SEVEN = ("volume", "area", "mean_radius", "elongation", "flatness", "sphericity", "convexity")
 EIGHT = SEVEN + ("angularity",)
@@ -69,23 +68,6 @@ ROUTES = (
      "direct", {"normalize": "mean_radius", "transform": "log", "energy": 0.99,
                 "calibrate": ("convexity", "sphericity")}),
 )
-
-
-class Cache:
-    def __init__(self, folder: Path):
-        self.folder = Path(folder)
-        self.folder.mkdir(parents=True, exist_ok=True)
-
-    def get(self, key: str, compute):
-        name = hashlib.sha1(key.encode()).hexdigest()[:16]
-        path = self.folder / f"{name}.pkl"
-        if path.exists():
-            return pickle.loads(path.read_bytes())
-        value = compute()
-        tmp = path.with_suffix(".tmp")
-        tmp.write_bytes(pickle.dumps(value))
-        tmp.replace(path)
-        return value
 
 
 def original_table(cache: Cache) -> dict:

@@ -25,14 +25,14 @@ from __future__ import annotations
 
 import argparse
 import os
-import resource
 import shutil
 import statistics
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
+
+from _harness import run_timed
 
 _FIT = ("import sys; from grainshape.datasets import stones; from grainshape.pod import "
         "ShapeModel; from grainshape.radial import build_dataset; "
@@ -50,15 +50,9 @@ def _grainshape() -> list[str]:
 def _run(cmd: list[str], env: dict) -> tuple[float, float]:
     if "--output" in cmd:                       # a fresh output folder every time
         shutil.rmtree(cmd[cmd.index("--output") + 1], ignore_errors=True)
-    before = resource.getrusage(resource.RUSAGE_CHILDREN)
-    t0 = time.perf_counter()
-    proc = subprocess.run(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                          text=True)
-    wall = time.perf_counter() - t0
-    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    wall, cpu, proc = run_timed(cmd, env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     if proc.returncode != 0:
         raise SystemExit(f"{' '.join(cmd)} failed ({proc.returncode}): {proc.stderr[-2000:]}")
-    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     return wall, cpu
 
 
