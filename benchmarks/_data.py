@@ -26,18 +26,6 @@ import numpy as np
 SHARED_STONES = Path("/work/shared/data/stones-epfl-132")
 
 
-def _icosahedron() -> tuple[np.ndarray, np.ndarray]:
-    t = (1.0 + 5 ** 0.5) / 2.0
-    v = np.array([[-1, t, 0], [1, t, 0], [-1, -t, 0], [1, -t, 0], [0, -1, t], [0, 1, t],
-                  [0, -1, -t], [0, 1, -t], [t, 0, -1], [t, 0, 1], [-t, 0, -1], [-t, 0, 1]],
-                 dtype=np.float64)
-    f = np.array([[0, 11, 5], [0, 5, 1], [0, 1, 7], [0, 7, 10], [0, 10, 11], [1, 5, 9],
-                  [5, 11, 4], [11, 10, 2], [10, 7, 6], [7, 1, 8], [3, 9, 4], [3, 4, 2],
-                  [3, 2, 6], [3, 6, 8], [3, 8, 9], [4, 9, 5], [2, 4, 11], [6, 2, 10],
-                  [8, 6, 7], [9, 8, 1]], dtype=np.int64)
-    return v / np.linalg.norm(v, axis=1, keepdims=True), f
-
-
 def _subdivide(v: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """One midpoint subdivision (each triangle -> 4), midpoints pushed to the unit sphere."""
     edges = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
@@ -65,8 +53,9 @@ def _waves(u: np.ndarray) -> np.ndarray:
 def dense_mesh(subdivisions: int = 8):
     """A perturbed icosphere with ``20 * 4**subdivisions`` faces (a TriangleMesh)."""
     from grainshape import TriangleMesh
+    from grainshape.mesh import unit_icosahedron
 
-    v, f = _icosahedron()
+    v, f = unit_icosahedron()
     for _ in range(subdivisions):
         v, f = _subdivide(v, f)
     v = v * _waves(v)[:, None]

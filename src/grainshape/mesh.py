@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["TriangleMesh", "subdivide_mesh"]
+__all__ = ["TriangleMesh", "subdivide_mesh", "unit_icosahedron"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -96,6 +96,19 @@ class TriangleMesh:
     def __repr__(self) -> str:
         return (f"TriangleMesh(name={self.name!r}, vertices={len(self.vertices)}, "
                 f"faces={len(self.faces)}, unit={self.unit!r})")
+
+
+def unit_icosahedron() -> tuple[np.ndarray, np.ndarray]:
+    """The regular icosahedron: (12, 3) vertices on the unit sphere, (20, 3) outward faces."""
+    t = (1.0 + 5 ** 0.5) / 2.0
+    v = np.array([[-1, t, 0], [1, t, 0], [-1, -t, 0], [1, -t, 0], [0, -1, t], [0, 1, t],
+                  [0, -1, -t], [0, 1, -t], [t, 0, -1], [t, 0, 1], [-t, 0, -1], [-t, 0, 1]],
+                 dtype=np.float64)
+    f = np.array([[0, 11, 5], [0, 5, 1], [0, 1, 7], [0, 7, 10], [0, 10, 11], [1, 5, 9],
+                  [5, 11, 4], [11, 10, 2], [10, 7, 6], [7, 1, 8], [3, 9, 4], [3, 4, 2],
+                  [3, 2, 6], [3, 6, 8], [3, 8, 9], [4, 9, 5], [2, 4, 11], [6, 2, 10],
+                  [8, 6, 7], [9, 8, 1]], dtype=np.int64)
+    return v / np.linalg.norm(v, axis=1, keepdims=True), f
 
 
 def subdivide_mesh(vertices: np.ndarray, faces: np.ndarray, times: int = 1):

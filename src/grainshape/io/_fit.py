@@ -56,17 +56,9 @@ def geodesic_sphere(level: int):
     from scipy.sparse import coo_matrix, identity
     from scipy.spatial import cKDTree
 
-    from ..mesh import subdivide_mesh
+    from ..mesh import subdivide_mesh, unit_icosahedron
 
-    t = (1.0 + 5 ** 0.5) / 2.0
-    v = np.array([[-1, t, 0], [1, t, 0], [-1, -t, 0], [1, -t, 0], [0, -1, t], [0, 1, t],
-                  [0, -1, -t], [0, 1, -t], [t, 0, -1], [t, 0, 1], [-t, 0, -1], [-t, 0, 1]],
-                 dtype=np.float64)
-    f = np.array([[0, 11, 5], [0, 5, 1], [0, 1, 7], [0, 7, 10], [0, 10, 11], [1, 5, 9],
-                  [5, 11, 4], [11, 10, 2], [10, 7, 6], [7, 1, 8], [3, 9, 4], [3, 4, 2],
-                  [3, 2, 6], [3, 6, 8], [3, 8, 9], [4, 9, 5], [2, 4, 11], [6, 2, 10],
-                  [8, 6, 7], [9, 8, 1]], dtype=np.int64)
-    v /= np.linalg.norm(v, axis=1, keepdims=True)
+    v, f = unit_icosahedron()
     for _ in range(level):
         v, f = subdivide_mesh(v, f, 1)
         v /= np.linalg.norm(v, axis=1, keepdims=True)

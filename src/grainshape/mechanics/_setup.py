@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._result_files import PROPERTIES
 from ..errors import GrainReadError, GrainshapeError, ParameterError
 
 __all__ = ["MechanicsError", "Parameter", "SpecimenGrains", "read_specimen", "TESTS", "ENGINES",
@@ -82,7 +83,7 @@ def read_specimen(folder, *, engine: str = "", test: str = "") -> SpecimenGrains
     from ..specimen import unit_to_mm
 
     folder = Path(folder)
-    props = folder / "properties.csv"
+    props = folder / PROPERTIES
     if not folder.is_dir() or not props.is_file():
         raise MechanicsError(engine, test, folder, "not a specimen folder (no properties.csv; "
                                                    "grainshape specimen --format stl writes one)")
