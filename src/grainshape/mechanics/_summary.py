@@ -95,7 +95,8 @@ def mechanics_summary(paths) -> MechanicsSummary:
     groups: dict = {}
     units: dict = {}
     figures = []
-    for f in _result_files(paths):
+    files = _result_files(paths)
+    for f in files:
         label = _SEED.sub("", f.parent.name) or f.parent.name
         for row in read_mechanics_csv(f):
             key = (row["test"], row["engine"], row["measure"])
@@ -111,7 +112,7 @@ def mechanics_summary(paths) -> MechanicsSummary:
     for key in keys:
         cells = [_cell(groups[g][key]) if key in groups[g] else "–" for g in labels]
         rows.append([*key, units[key], *cells])
-    n_runs = sum(len(next(iter(g.values()))) for g in groups.values() if g)
+    n_runs = len(files)
     seeds = max((len(v) for g in groups.values() for v in g.values()), default=1)
     text = (f"{n_runs} mechanical test results in {len(labels)} group(s)"
             + (" (mean ± s.d. over the seeds of a group, their number in brackets). "
