@@ -158,3 +158,40 @@ def test_validation_report_json_is_strict(tmp_path):
 
     path = rep.ValidationReport.to_json(Fake(), tmp_path / "v.json")
     assert _strict(path.read_text()) == {"pvalue": None, "rows": [None, 1.0]}
+
+
+# A child with a second thread (as OpenBLAS and numba start), a signal sent to the whole process
+# inside the deferred window; the child prints where it was acted on.
+_DEFERRED = """
+import os, signal, sys, threading, time
+from grainshape._files import _signals_deferred
+signal.signal(signal.SIGINT, signal.default_int_handler)
+signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
+stop = threading.Event()
+threading.Thread(target=stop.wait, daemon=True).start()
+sig = getattr(signal, sys.argv[1])
+try:
+    with _signals_deferred():
+        os.kill(os.getpid(), sig)
+        end = time.monotonic() + 0.3
+        while time.monotonic() < end:
+            sum(range(100))
+        print("window ended", flush=True)
+    print("after the window", flush=True)
+except KeyboardInterrupt:
+    print("interrupted", flush=True)
+"""
+
+
+@pytest.mark.parametrize("name, code, last", [("SIGINT", 0, "interrupted"),
+                                              ("SIGTERM", -15, "window ended")])
+def test_a_signal_in_a_deferred_window_is_acted_on_at_its_end(name, code, last):
+    import subprocess
+    import sys
+
+    done = subprocess.run([sys.executable, "-c", _DEFERRED, name], capture_output=True,
+                          text=True, timeout=60)
+    lines = done.stdout.split()
+    assert done.returncode == code, done.stderr
+    assert done.stdout.splitlines()[0] == "window ended"       # not inside the window
+    assert done.stdout.splitlines()[-1] == last and "after the window" not in done.stdout, lines

@@ -336,19 +336,38 @@ def _result_kind(folder: Path) -> str | None:
 
 @contextlib.contextmanager
 def _signals_deferred() -> Iterator[None]:
-    """Hold SIGINT and SIGTERM back (delivered at the end) around a few renames."""
+    """Hold SIGINT and SIGTERM back around a few renames; one that arrives meanwhile is acted on
+    at the end (its previous handler is called, or its default action taken).
+
+    The handlers are swapped for a recorder during the window. A thread mask
+    (``pthread_sigmask``) would not do: it holds a signal back from the main thread only, and
+    the kernel then hands a signal sent to the process to another thread (OpenBLAS', numba's),
+    whose C handler trips Python's flag, so that the Python handler still runs inside the
+    window.
+    """
     import signal
     import threading
 
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    held = {signal.SIGINT, signal.SIGTERM}
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    caught: list[int] = []
+
+    def record(signum, frame):  # noqa: ARG001 - signal handler signature
+        caught.append(signum)
+
+    previous = {sig: signal.signal(sig, record) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
         yield
     finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+        for sig in dict.fromkeys(caught):
+            handler = previous[sig]
+            if callable(handler):
+                handler(sig, None)
+            elif handler == signal.SIG_DFL:
+                signal.raise_signal(sig)
 
 
 def _exchange(a: Path, b: Path) -> bool:

@@ -434,7 +434,12 @@ def test_generation_is_byte_identical_for_any_jobs(study, tmp_path):
 #: SIGINT is at its default), and a test runner started in the background by a non-interactive
 #: shell (``make test &``, CI scripts, nohup jobs) has SIGINT ignored and passes that on to its
 #: children: the run then never sees the signal and finishes with exit 0.
+# The child's signal state is set, not inherited: a runner may start the tests with SIGINT
+# ignored (a background job of a shell) or blocked in the signal mask (which handlers do not
+# undo, and which every thread of the child inherits: the signal would then stay pending and
+# the run end with exit 0).
 _LAUNCH = ("import signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler); "
+           "signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM}); "
            "from grainshape.cli import main; sys.exit(main(sys.argv[1:]))")
 
 
