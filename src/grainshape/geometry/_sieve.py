@@ -58,12 +58,20 @@ def _half_sphere(m: int) -> np.ndarray:
     return np.column_stack([r * np.cos(phi), r * np.sin(phi), z])
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross product of two (K, 3) arrays (numpy.cross's arithmetic, without its
+    axis handling, which costs more than the products on these small arrays)."""
+    a0, a1, a2 = a[:, 0], a[:, 1], a[:, 2]
+    b0, b1, b2 = b[:, 0], b[:, 1], b[:, 2]
+    return np.column_stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
 def _plane_basis(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Orthonormal (e1, e2) of the planes normal to the rows of ``n`` (K, 3)."""
     helper = np.where(np.abs(n[:, [0]]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
-    e1 = np.cross(n, helper)
+    e1 = _cross(n, helper)
     e1 /= np.linalg.norm(e1, axis=1, keepdims=True)
-    e2 = np.cross(n, e1)
+    e2 = _cross(n, e1)
     return e1, e2
 
 
@@ -110,28 +118,40 @@ def _turns(n: int = 16) -> np.ndarray:
 _TURNS = _turns()
 
 
+#: the compass pattern after t halvings of the step: turned by _TURNS[(t - 1) % 16] for t > 0
+_PATTERNS = np.stack([_OFFSETS] + [_OFFSETS @ turn.T for turn in _TURNS])
+
+
 def _pattern_search(fun, x0: np.ndarray, *, step: float = 0.05, tol: float = 1e-7,
-                    max_iter: int = 200) -> float:
-    """Minimize ``fun`` (vectorized over rows) from ``x0`` by a 3x3x3 compass search: move to
-    the best neighbour; when the centre is best, halve the step and turn the pattern."""
-    x = np.array(x0, dtype=np.float64)
-    best = float(fun(x[None])[0])
-    offsets = _OFFSETS
-    turn = 0
+                    max_iter: int = 200) -> np.ndarray:
+    """Minimize ``fun`` (vectorized over rows) from each row of ``x0`` (S, 3) by a 3x3x3
+    compass search: move to the best neighbour; when the centre is best, halve the step and
+    turn the pattern. The S searches run side by side (one call of ``fun`` per iteration for
+    the neighbours of every search still going), each exactly as it would alone; returns the
+    (S,) minima."""
+    x = np.array(x0, dtype=np.float64).reshape(-1, 3)
+    best = np.array([float(fun(row[None])[0]) for row in x])
+    steps = np.full(len(x), float(step))
+    shrinks = np.zeros(len(x), dtype=np.int64)
+    going = np.ones(len(x), dtype=bool)
     for _ in range(max_iter):
-        if step < tol:
+        going &= steps >= tol
+        if not going.any():
             break
-        cand = x + step * offsets
-        vals = fun(cand)
-        k = int(np.argmin(vals))
-        if vals[k] < best:
-            best, x = float(vals[k]), cand[k]
-        else:
-            # the minimum of max(w1, w2) lies on ridges that an axis-aligned pattern can miss:
-            # turn the pattern (fixed rotations, deterministic) before shrinking the step
-            step *= 0.5
-            offsets = _OFFSETS @ _TURNS[turn % len(_TURNS)].T
-            turn += 1
+        idx = np.flatnonzero(going)
+        pattern = _PATTERNS[np.where(shrinks[idx] == 0, 0, (shrinks[idx] - 1) % len(_TURNS) + 1)]
+        cand = x[idx, None, :] + steps[idx, None, None] * pattern           # (A, 27, 3)
+        vals = fun(cand.reshape(-1, 3)).reshape(len(idx), len(_OFFSETS))
+        k = np.argmin(vals, axis=1)
+        low = vals[np.arange(len(idx)), k]
+        moved = low < best[idx]
+        best[idx[moved]] = low[moved]
+        x[idx[moved]] = cand[moved, k[moved]]
+        # the minimum of max(w1, w2) lies on ridges that an axis-aligned pattern can miss:
+        # turn the pattern (fixed rotations, deterministic) before shrinking the step
+        stay = idx[~moved]
+        steps[stay] *= 0.5
+        shrinks[stay] += 1
     return best
 
 
@@ -165,8 +185,8 @@ def sieve_size(grain, *, n_directions: int = N_DIRECTIONS, n_angles: int = N_ANG
         if len(starts) >= n_starts:
             break
 
-    refined = [_pattern_search(lambda x: _paired_sides(v, x), x0) for x0 in starts]
-    return min(float(sides.min()), *refined)
+    refined = _pattern_search(lambda x: _paired_sides(v, x), np.array(starts))
+    return min(float(sides.min()), *map(float, refined))
 
 
 def _widths(v: np.ndarray, u: np.ndarray) -> np.ndarray:
@@ -193,10 +213,9 @@ def caliper_dimensions(grain, *, n_directions: int = 400, n_starts: int = N_STAR
         return _widths(v, np.column_stack([st * np.cos(x[:, 1]), st * np.sin(x[:, 1]),
                                            np.cos(x[:, 0])]))
 
-    for k in np.argsort(w)[:n_starts]:
-        x0 = np.array([*_angles_of(u[k]), 0.0])
-        best = min(best, _pattern_search(widths, x0, step=0.02, tol=1e-9))
-    return length, best
+    starts = np.array([[*_angles_of(u[k]), 0.0] for k in np.argsort(w)[:n_starts]])
+    refined = _pattern_search(widths, starts, step=0.02, tol=1e-9)
+    return length, min(best, *map(float, refined))
 
 
 def sieve_sizes(grains: Sequence, *, progress=None, **options) -> np.ndarray:
