@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["TriangleMesh", "subdivide_mesh", "unit_icosahedron"]
+__all__ = ["TriangleMesh", "cross_rows", "subdivide_mesh", "unit_icosahedron"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -96,6 +96,15 @@ class TriangleMesh:
     def __repr__(self) -> str:
         return (f"TriangleMesh(name={self.name!r}, vertices={len(self.vertices)}, "
                 f"faces={len(self.faces)}, unit={self.unit!r})")
+
+
+def cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross product of two (K, 3) arrays: numpy.cross's arithmetic (the same
+    results, bit for bit) without its axis handling, which costs more than the products on
+    the small arrays of loops that call it thousands of times."""
+    a0, a1, a2 = a[:, 0], a[:, 1], a[:, 2]
+    b0, b1, b2 = b[:, 0], b[:, 1], b[:, 2]
+    return np.column_stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
 def unit_icosahedron() -> tuple[np.ndarray, np.ndarray]:

@@ -39,7 +39,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import MeshQualityError, ParameterError
-from ..mesh import TriangleMesh
+from ..mesh import TriangleMesh, cross_rows
 from ._common import as_mesh_list, check_max_vertices, volume_area_centroid
 from ._deviation import _deviation, surface_deviation
 
@@ -146,7 +146,7 @@ def _greedy_hull(points: np.ndarray, max_vertices: int, label: str,
         for k in range(3):
             apex = link_mean[faces[:, k]]
             d = tri - apex[:, None, :]
-            vol = np.einsum("ij,ij->i", d[:, 0], np.cross(d[:, 1], d[:, 2])) / 6.0
+            vol = np.einsum("ij,ij->i", d[:, 0], cross_rows(d[:, 1], d[:, 2])) / 6.0
             cost += np.bincount(faces[:, k], weights=np.abs(vol), minlength=h)
         n_remove = max(1, min(h - max_vertices, int(fraction * (h - max_vertices))))
         # Pairwise non-adjacent cheapest vertices (their costs do not interact).

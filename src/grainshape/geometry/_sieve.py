@@ -29,7 +29,7 @@ from collections.abc import Iterable, Sequence
 import numpy as np
 
 from ..errors import ParameterError
-from ..mesh import TriangleMesh
+from ..mesh import TriangleMesh, cross_rows
 
 __all__ = ["sieve_size", "sieve_sizes", "caliper_dimensions", "hull_points"]
 
@@ -58,20 +58,12 @@ def _half_sphere(m: int) -> np.ndarray:
     return np.column_stack([r * np.cos(phi), r * np.sin(phi), z])
 
 
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise cross product of two (K, 3) arrays (numpy.cross's arithmetic, without its
-    axis handling, which costs more than the products on these small arrays)."""
-    a0, a1, a2 = a[:, 0], a[:, 1], a[:, 2]
-    b0, b1, b2 = b[:, 0], b[:, 1], b[:, 2]
-    return np.column_stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
-
-
 def _plane_basis(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Orthonormal (e1, e2) of the planes normal to the rows of ``n`` (K, 3)."""
     helper = np.where(np.abs(n[:, [0]]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
-    e1 = _cross(n, helper)
+    e1 = cross_rows(n, helper)
     e1 /= np.linalg.norm(e1, axis=1, keepdims=True)
-    e2 = _cross(n, e1)
+    e2 = cross_rows(n, e1)
     return e1, e2
 
 
