@@ -233,3 +233,33 @@ def test_few_reference_grains_are_not_over_fitted(grains):
     uncalibrated, calibrated, seen = np.mean(scores, axis=0)
     assert calibrated < uncalibrated - 0.04
     assert calibrated < seen
+
+
+def test_probability_of_a_candidate_does_not_depend_on_the_others():
+    # the stream decides a batch's candidates in parts (only as many as it needs): each
+    # candidate's probability must be the one it gets evaluated with the whole batch
+    rng = np.random.default_rng(43)
+    cal = DescriptorCalibration(("a", "b", "c"), rng.normal(0.2, 0.9, (80, 3)),
+                                rng.normal(size=(3000, 3)))
+    x = rng.normal(size=(517, 3))
+    whole = cal.probability(x)
+    for lo, hi in [(0, 1), (0, 7), (3, 100), (1, 66), (200, 517)]:
+        np.testing.assert_array_equal(cal.probability(x[lo:hi]), whole[lo:hi])
+
+
+def test_a_batch_measured_in_part_decides_as_the_whole_batch(shifted):
+    gen, _ = shifted
+    _, radii = gen._candidates(np.random.default_rng(8))
+    full, _, seen_all = gen._accept(radii, np.random.default_rng(9))
+    assert seen_all == len(radii)
+    for need in (1, 5, 40, 10 ** 6):
+        kept, _, seen = gen._accept(radii, np.random.default_rng(9), need)
+        np.testing.assert_array_equal(kept[:seen], full[:seen])
+        assert not kept[seen:].any()
+        assert kept.sum() >= min(need, full.sum())
+        if need == 1:
+            assert seen < len(radii)                # the rest of the batch was not measured
+        if need == 10 ** 6:
+            assert seen == len(radii)
+    # a short run measures a part of its one batch, and draws the grains of a long one
+    np.testing.assert_array_equal(gen.sample(3, 17).radii, gen.sample(400, 17).radii[:3])

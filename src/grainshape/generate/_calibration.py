@@ -195,8 +195,15 @@ class DescriptorCalibration:
         values = np.asarray(values, dtype=np.float64)
         if self.method == "tilt":
             phi = self._features(self._standard(values))
+            # lambda . phi summed feature by feature, in the same order for every row: a
+            # candidate's ratio does not depend on the other rows evaluated with it (a matrix-
+            # vector product's rounding does, with the number of rows), so measuring the
+            # candidates of a batch in parts decides each as measuring them all at once does
+            s = np.full(len(phi), self._lam[0])
+            for k in range(phi.shape[1]):
+                s += phi[:, k] * self._lam[1 + k]
             with np.errstate(over="ignore", invalid="ignore"):
-                return np.minimum(np.exp(self._lam[0] + phi @ self._lam[1:]), self.cap)
+                return np.minimum(np.exp(s), self.cap)
         z = self._standard(values).T
         q = self._q(z)
         with np.errstate(divide="ignore", invalid="ignore"):

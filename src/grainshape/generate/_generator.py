@@ -401,23 +401,52 @@ class GrainGenerator:
         with np.errstate(invalid="ignore"):
             return (low > 0) & (low >= self.radius_floor_) & (high < np.inf)
 
-    def _accept(self, radii: np.ndarray, rng: np.random.Generator
-                ) -> tuple[np.ndarray, np.ndarray | None]:
-        """``(kept, hull)``: (BATCH,) True for the candidates kept -- valid (:meth:`_valid`)
-        and, with a calibration, kept by it (one uniform of ``rng`` per candidate, drawn for
-        every batch) -- and the (BATCH,) convex-hull volumes the calibration measured (NaN
-        for the invalid candidates; None when it measures none)."""
+    def _accept(self, radii: np.ndarray, rng: np.random.Generator, need: int | None = None
+                ) -> tuple[np.ndarray, np.ndarray | None, int]:
+        """``(kept, hull, examined)``: (BATCH,) True for the candidates kept -- valid
+        (:meth:`_valid`) and, with a calibration, kept by it (one uniform of ``rng`` per
+        candidate, drawn for every batch) -- the (BATCH,) convex-hull volumes the calibration
+        measured (NaN for the invalid and the unmeasured candidates; None when it measures
+        none), and how many leading candidates were decided.
+
+        With ``need``, the valid candidates are measured in order, in parts, until ``need`` of
+        them are kept (the rest of the batch is not measured and not kept: the stream takes no
+        more than ``need`` from it). Each part starts at a multiple of
+        :func:`~grainshape.geometry._descriptors.radial_chunk` among the valid candidates, so
+        every candidate is measured, and decided, exactly as a measurement of the whole batch
+        would (the uniforms are drawn for the whole batch first, as always).
+        """
         ok = self._valid(radii)
         if self.calibration_ is None:
-            return ok, None
+            return ok, None, len(radii)
         u = rng.random(len(radii))
         idx = np.flatnonzero(ok)
         hull = np.full(len(radii), np.nan)
-        if len(idx):
-            part = np.full(len(idx), np.nan)
-            ok[idx] = u[idx] < self.calibration_.probability(self._measure(radii[idx], part))
-            hull[idx] = part
-        return ok, (hull if self._needs_hull else None)
+        kept = np.zeros(len(radii), dtype=bool)
+        step = self._measure_step()
+        rate = max(float(self.calibration_.acceptance), 0.01)
+        done = got = 0
+        while done < len(idx) and (need is None or got < need):
+            stop = len(idx)
+            if need is not None:        # enough for the grains still needed, with a margin
+                want = int(1.25 * (need - got) / rate) + 16
+                stop = min(stop, done + -(-want // step) * step)
+            part_idx = idx[done:stop]
+            part = np.full(len(part_idx), np.nan)
+            keep = u[part_idx] < self.calibration_.probability(
+                self._measure(radii[part_idx], part))
+            kept[part_idx] = keep
+            hull[part_idx] = part
+            got += int(keep.sum())
+            done = stop
+        examined = len(radii) if done == len(idx) else int(idx[done - 1]) + 1
+        return kept, (hull if self._needs_hull else None), examined
+
+    def _measure_step(self) -> int:
+        from ..geometry._descriptors import radial_chunk
+
+        ds = self.model_.directions_
+        return radial_chunk(len(ds.faces), len(ds.directions))
 
     @property
     def _needs_hull(self) -> bool:

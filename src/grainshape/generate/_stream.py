@@ -14,8 +14,11 @@ The rejection rate is reported with every sample; above ``MAX_REJECTION = 99 %``
 with a :class:`~grainshape.errors.GrainshapeError`.
 
 With a calibration the descriptors of every valid candidate are measured to decide whether it
-is kept (:meth:`GrainGenerator._accept`); the convex hulls of the kept ones are carried with them
-(:attr:`GeneratedGrains.hull_volume`), so their convexity is not computed twice.
+is kept (:meth:`GrainGenerator._accept`), in order and only as far as the grains still needed
+(the last batch of a block, and every batch of a short run, is measured in part: a run of 10
+grains measures about 40 candidates, not 1024); the convex hulls of the kept ones are carried
+with them (:attr:`GeneratedGrains.hull_volume`), so their convexity is not computed twice. The
+rejection rate of the limit counts the candidates decided.
 """
 
 from __future__ import annotations
@@ -43,7 +46,9 @@ def draw(gen, n: int, rng: np.random.Generator, chunk, max_rounds: int | None,
     accepted = 0
     drawn = 0
     rounds = 0
-    valid_in_batches = 0  # every valid candidate of the drawn batches (rate estimate)
+    valid_in_batches = 0  # every kept candidate of the drawn batches (rate estimate)
+    examined = 0          # candidates decided: whole batches, but the part of a last batch
+    #                       a calibration measured (_accept)
     m = None
     candidates = scratch[0] if scratch else None   # one (BATCH, M) buffer for every batch
     out_r = out_c = out_h = None        # the chunk being filled, written in place
@@ -62,7 +67,8 @@ def draw(gen, n: int, rng: np.random.Generator, chunk, max_rounds: int | None,
             if scratch is not None:
                 scratch.append(radii)
         rounds += 1
-        kept, hull = gen._accept(radii, rng)
+        kept, hull, seen = gen._accept(radii, rng, n - accepted)
+        examined += seen
         idx = np.flatnonzero(kept)
         valid_in_batches += len(idx)
         before = drawn
@@ -73,10 +79,10 @@ def draw(gen, n: int, rng: np.random.Generator, chunk, max_rounds: int | None,
         else:
             drawn += BATCH
         accepted += len(idx)
-        rate = 1.0 - valid_in_batches / (rounds * BATCH)
+        rate = 1.0 - valid_in_batches / examined
         if rate > MAX_REJECTION:
             raise GrainshapeError(
-                f"{rate:.2%} of {rounds * BATCH} generated candidates were rejected "
+                f"{rate:.2%} of {examined} generated candidates were rejected "
                 f"(a radius below radius_floor={gen.radius_floor_:.4g} {gen._unit()} or not "
                 "finite" + ("" if gen.calibration_ is None else ", or by the calibration on "
                             f"{list(gen.calibrate)}") + f"): the {gen.copula}/{gen.marginal} "

@@ -420,7 +420,7 @@ def radial_properties(radii: np.ndarray, directions, *, descriptors="all", jobs:
     convex = np.zeros(n, dtype=bool)
     mean_radius = nan.copy()
     need_mesh = need_volume or need_area or need_extents or need_hull
-    size = min(n, max(1, _RADIAL_CHUNK // max(len(f), r.shape[1])))
+    size = min(n, radial_chunk(len(f), r.shape[1]))
     kernels = {size: _radial.Kernel(top, size)} if need_mesh else {}
     weights = w / w.sum()
     for sl in _chunks(n, size):
@@ -459,6 +459,15 @@ def radial_properties(radii: np.ndarray, directions, *, descriptors="all", jobs:
             hull_volume[:] = hull
     return _assemble(volume, area, extents, hull, mean_radius, chosen, radii=r,
                      directions=directions, unit=unit, parameters=parameters, progress=progress)
+
+
+def radial_chunk(n_faces: int, n_directions: int) -> int:
+    """Grains per block of :func:`radial_properties` on a triangulation of ``n_faces`` faces
+    and ``n_directions`` directions (blocks start at the first grain). A grain's descriptors
+    can depend, in the last bits, on the block it was measured in (the moments' matrix products
+    round by block): parts of a larger call that start at multiples of this give the same
+    numbers as the call."""
+    return max(1, _RADIAL_CHUNK // max(int(n_faces), int(n_directions)))
 
 
 def _check_volume(volume: np.ndarray, area: np.ndarray | None, first: int) -> None:
