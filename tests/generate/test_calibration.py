@@ -263,3 +263,32 @@ def test_a_batch_measured_in_part_decides_as_the_whole_batch(shifted):
             assert seen == len(radii)
     # a short run measures a part of its one batch, and draws the grains of a long one
     np.testing.assert_array_equal(gen.sample(3, 17).radii, gen.sample(400, 17).radii[:3])
+
+
+def test_the_saved_tilt_is_not_fitted_again(shifted, tmp_path, monkeypatch):
+    gen, _ = shifted
+    arrays, meta, _ = load_archive(gen.save(tmp_path / "gen.npz"), kind="grain-generator",
+                                   max_version=3)
+    assert {"cal_lambda", "cal_fit"} <= set(arrays)
+    # a file written before the fit was saved: fitted again from the values, to the same numbers
+    old = {k: v for k, v in arrays.items() if k not in ("cal_lambda", "cal_fit")}
+    save_archive(tmp_path / "old.npz", kind="grain-generator", format_version=3, arrays=old,
+                 meta=meta)
+    refitted = GrainGenerator.load(tmp_path / "old.npz").calibration_
+
+    def no_fit(*args, **kwargs):
+        raise AssertionError("the saved tilt was fitted again")
+
+    monkeypatch.setattr(DescriptorCalibration, "_fit_tilt", no_fit)
+    loaded = GrainGenerator.load(tmp_path / "gen.npz")
+    for cal in (loaded.calibration_, refitted):
+        np.testing.assert_array_equal(cal._lam, gen.calibration_._lam)
+        assert (cal.cap, cal.acceptance, cal.moment_gap, cal.target_acceptance) == (
+            gen.calibration_.cap, gen.calibration_.acceptance, gen.calibration_.moment_gap,
+            gen.calibration_.target_acceptance)
+    np.testing.assert_array_equal(loaded.sample(60, 4).radii, gen.sample(60, 4).radii)
+    broken = {**arrays, "cal_lambda": arrays["cal_lambda"][:-1]}
+    save_archive(tmp_path / "badtilt.npz", kind="grain-generator", format_version=3,
+                 arrays=broken, meta=meta)
+    with pytest.raises(ModelFileError, match="badtilt.npz: .*invalid calibration.*saved tilt"):
+        GrainGenerator.load(tmp_path / "badtilt.npz")

@@ -91,7 +91,8 @@ class DescriptorCalibration:
     """
 
     def __init__(self, names, reference, pilot, *, cap_quantile: float = CAP_QUANTILE,
-                 method: str = METHODS[0], target_acceptance: float | None = None):
+                 method: str = METHODS[0], target_acceptance: float | None = None,
+                 fitted: dict | None = None):
         self.names = tuple(str(n) for n in names)
         d = len(self.names)
         ref = np.asarray(reference, dtype=np.float64)
@@ -135,6 +136,9 @@ class DescriptorCalibration:
             self.cap = float(np.quantile(self.ratio(pil), self.cap_quantile))
             self.target_acceptance = None
             self.moment_gap = None
+        elif fitted is not None:        # the tilt as fitted and saved: not fitted again
+            self._restore_tilt(fitted, target_acceptance)
+            return
         else:
             self._fit_tilt(ref, pil, target_acceptance)
         #: Expected share of candidates kept (on the pilot draw).
@@ -189,6 +193,22 @@ class DescriptorCalibration:
         #: Largest gap between a moment of the tilted pilot and the reference's (standardised).
         self.moment_gap = float(gap)
 
+    def _restore_tilt(self, fitted: dict, target_acceptance) -> None:
+        """The fitted tilt from :meth:`to_arrays`' ``lambda`` and ``fit`` (cap, acceptance,
+        moment gap): what fitting it again on the same reference and pilot would give."""
+        lam = np.asarray(fitted["lambda"], dtype=np.float64).ravel()
+        fit = np.asarray(fitted["fit"], dtype=np.float64).ravel()
+        if lam.shape != (1 + 2 * len(self.names),) or fit.shape != (3,) \
+                or not (np.all(np.isfinite(lam)) and np.all(np.isfinite(fit))) \
+                or not (fit[0] >= 1.0 and 0.0 < fit[1] <= 1.0) or target_acceptance is None:
+            raise ParameterError(f"the saved tilt of the calibration on {self.names} is "
+                                 f"invalid (lambda of shape {lam.shape}, fit {fit.tolist()})")
+        self._lam = lam
+        self.cap = float(fit[0])
+        self.acceptance = float(fit[1])
+        self.moment_gap = float(fit[2])
+        self.target_acceptance = float(target_acceptance)
+
     def ratio(self, values: np.ndarray) -> np.ndarray:
         """Density ratio ``p / q`` of the reference over the candidates at ``values (n, d)``
         (for the tilt, up to a constant factor, which the cap absorbs)."""
@@ -221,11 +241,18 @@ class DescriptorCalibration:
         return p
 
     def to_arrays(self) -> dict[str, np.ndarray]:
-        """The arrays a generator file keeps (the calibration is refitted from them, the same);
-        ``method``: the index of :data:`METHODS` (files without it are ``"kde"``)."""
-        return {"reference": self.reference, "pilot": self.pilot,
-                "method": np.array([METHODS.index(self.method)], dtype=np.int64),
-                "target_acceptance": np.array([self.target_acceptance or 0.0])}
+        """The arrays a generator file keeps: the reference and pilot values; ``method``, the
+        index of :data:`METHODS` (files without it are ``"kde"``); for the tilt, what its fit
+        learned (``lambda``; ``fit``: cap, acceptance, moment gap), so that loading it does not
+        fit it again (files without them are fitted again from the values, to the same
+        numbers)."""
+        out = {"reference": self.reference, "pilot": self.pilot,
+               "method": np.array([METHODS.index(self.method)], dtype=np.int64),
+               "target_acceptance": np.array([self.target_acceptance or 0.0])}
+        if self.method == "tilt":
+            out["lambda"] = np.asarray(self._lam, dtype=np.float64)
+            out["fit"] = np.array([self.cap, self.acceptance, self.moment_gap])
+        return out
 
     @classmethod
     def from_arrays(cls, names, arrays: dict, cap_quantile: float) -> DescriptorCalibration:
@@ -238,8 +265,11 @@ class DescriptorCalibration:
         target = None
         if method == "tilt":
             target = float(np.asarray(arrays["target_acceptance"]).ravel()[0])
+        fitted = None
+        if method == "tilt" and "lambda" in arrays and "fit" in arrays:
+            fitted = {"lambda": arrays["lambda"], "fit": arrays["fit"]}
         return cls(names, arrays["reference"], arrays["pilot"], cap_quantile=cap_quantile,
-                   method=method, target_acceptance=target)
+                   method=method, target_acceptance=target, fitted=fitted)
 
 
 def _capped_tilt(phi: np.ndarray, target: np.ndarray, cap: float) -> tuple[np.ndarray, float]:
