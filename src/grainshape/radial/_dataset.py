@@ -57,6 +57,7 @@ difference):
 from __future__ import annotations
 
 import csv
+import functools
 import os
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
@@ -344,12 +345,19 @@ def _resolve_directions(directions) -> DirectionSet:
 
 def _resolve_b1(b1, m: int) -> DirectionSet:
     if b1 is None:
-        return constant_step_for(4 * m)
+        return _default_b1(m)
     if isinstance(b1, DirectionSet):
         return b1
     if isinstance(b1, (tuple, list)) and len(b1) == 2:
         return constant_step(*b1)
     raise ParameterError(f"`b1` must be None, (n_theta, n_phi) or a DirectionSet, got {b1!r}")
+
+
+@functools.lru_cache(maxsize=4)
+def _default_b1(m: int) -> DirectionSet:
+    """The default B1 of ``m`` directions: built once (its Voronoi weights take about 8 ms,
+    which ``grainshape analyze`` paid once per stone); a DirectionSet is read-only."""
+    return constant_step_for(4 * m)
 
 
 def build_dataset(meshes: TriangleMesh | Sequence[TriangleMesh], *, directions=500,
