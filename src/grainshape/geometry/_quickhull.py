@@ -77,7 +77,7 @@ def _cross(pts, a, b, c):
     return uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx
 
 
-@_compiled
+@_compiled(inline=True)
 def _plane(pts, a, b, c, normal, offset, f):
     """Unit normal and offset of the face ``(a, b, c)`` into ``normal[f]``, ``offset[f]``;
     False when the face has no normal (zero area)."""
@@ -95,7 +95,7 @@ def _plane(pts, a, b, c, normal, offset, f):
     return True
 
 
-@_compiled
+@_compiled(inline=True)
 def _distance(pts, q, normal, offset, f):
     return normal[f, 0] * pts[q, 0] + normal[f, 1] * pts[q, 1] + normal[f, 2] * pts[q, 2] \
         - offset[f]
