@@ -10,7 +10,11 @@ the processes, CPU the median user + system time of the child process (all its t
 * 8: ``analyze --embedded`` (132 stones, default 500 directions) as a whole process;
 * 9: the 8-descriptor route: ``analyze --embedded --directions 10000 --path direct`` (9a) and
   ``generate --count 1000 --energy 0.99 --format none`` from it, all descriptors (9b);
-* 10: ``grainshape demo`` (what ``make demo`` runs), once.
+* 10: ``grainshape demo`` (what ``make demo`` runs), once;
+* 11: start-up, ``generate SOURCE --count 10 --format none`` with the default generator from a
+  saved ``generator.npz`` (11a) and from the analysis folder, which fits it (11b), against a
+  bare ``python -c "import numpy, scipy.special, scipy.spatial"`` in the same rounds
+  (benchmarks/startup.py has more rows).
 """
 
 from __future__ import annotations
@@ -155,3 +159,48 @@ def row10(cfg) -> list[Row]:
     row.met = row.time <= 75.0
     row.notes.append(f"row 10: {_load()}")
     return [row]
+
+
+BARE_IMPORT = [sys.executable, "-c", "import numpy, scipy.special, scipy.spatial"]
+
+
+def row11(cfg) -> list[Row]:
+    rounds = 3 if cfg.quick else 3 * cfg.repeats
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        analysis = _analysis(tmp, "analysis")
+        _run(["generate", str(analysis), "--count", "10", "--format", "none", "-q", "-o",
+              str(tmp / "saved")])
+        tail = ["--count", "10", "--format", "none", "-q", "--overwrite"]
+        commands = {
+            "npz": GRAINSHAPE + ["generate", str(tmp / "saved" / "generator.npz"), *tail,
+                                 "-o", str(tmp / "a")],
+            "analysis": GRAINSHAPE + ["generate", str(analysis), *tail, "-o", str(tmp / "b")],
+            "bare": BARE_IMPORT,
+        }
+        times: dict[str, list[tuple[float, float]]] = {k: [] for k in commands}
+        for r in range(rounds + 1):                 # the first round warms the caches up
+            for name, cmd in commands.items():
+                wall, cpu, done = run_timed(cmd, _env(), capture_output=True)
+                if done.returncode != 0:
+                    raise RuntimeError(f"{' '.join(cmd)} failed: {done.stderr.strip()[-300:]}")
+                if r:
+                    times[name].append((wall, cpu))
+    med = {k: (statistics.median(w for w, _ in v), statistics.median(c for _, c in v))
+           for k, v in times.items()}
+    bare = med["bare"]
+    rows = []
+    for key, name, limit, what in (("11a", "npz", 1.5, "a saved generator.npz"),
+                                   ("11b", "analysis", 2.0, "the analysis folder (fits it)")):
+        row = Row(key, f"start-up, generate --count 10, default generator, from {what} "
+                       f"(baseline: bare import)",
+                  target=f"<= {limit}x bare")
+        row.time, row.cpu = med[name]
+        row.runs = len(times[name])
+        row.baseline = bare[0]
+        row.met = max(row.time / bare[0], row.cpu / bare[1]) <= limit
+        row.notes.append(f"row {key}: {row.time / bare[0]:.2f}x the bare import by wall, "
+                         f"{row.cpu / bare[1]:.2f}x by CPU (bare {bare[0] * 1e3:.0f} ms wall, "
+                         f"{bare[1] * 1e3:.0f} ms CPU); rounds alternated; {_load()}")
+        rows.append(row)
+    return rows

@@ -51,7 +51,7 @@ from _harness import (  # noqa: E402
     timeit,
 )
 
-ALL_ROWS = ("1", "2", "3", "4", "5", "6", "7", "8", "9", "10")
+ALL_ROWS = ("1", "2", "3", "4", "5", "6", "7", "8", "9", "10", "11")
 GIB = 1 << 30
 
 
@@ -430,16 +430,16 @@ def _normal_scores(x: np.ndarray) -> np.ndarray:
 
 ROW_FUNCS = {"1": row1, "2": row2, "3": row3, "4": row4, "5": row5, "6": row6,
              "7": _commands.row7, "8": _commands.row8, "9": _commands.row9,
-             "10": _commands.row10}
+             "10": _commands.row10, "11": _commands.row11}
 ROW_WORK = {
     "1": "132 stones end to end", "2": "ray casting of a dense mesh", "3": "POD + copula fit",
     "4": "generate grains + properties", "5": "write STL files", "6": "stream generated grains",
     "7": "generate: default vs paper", "8": "analyze, whole process",
-    "9": "the 10,000-direction route", "10": "grainshape demo",
+    "9": "the 10,000-direction route", "10": "grainshape demo", "11": "start-up",
 }
 ROW_TARGET = {"1": "< 1 s", "2": "< 50 ms (10k dirs)", "3": "-", "4": "< 0.2 s", "5": "-",
               "6": "< 30 s, < 1 GiB", "7": "<= 1.5x paper", "8": "<= 3 s", "9": "<= 10 s, 5 s",
-              "10": "<= 75 s"}
+              "10": "<= 75 s", "11": "<= 1.5x, 2x bare"}
 
 
 def run(rows: list[str], cfg: Config) -> tuple[list[Row], int]:
@@ -470,7 +470,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--quick", action="store_true",
                         help="smaller sizes and fewer repeats (smoke test)")
     parser.add_argument("--rows", default=",".join(ALL_ROWS),
-                        help="comma-separated rows to run (default: all: 1,...,10)")
+                        help="comma-separated rows to run (default: all: 1,...,11)")
     parser.add_argument("--blas-threads", type=int, default=None, metavar="N",
                         help="limit BLAS threads to N for every row (threadpoolctl; row 3 "
                              "always measures 1 and 2)")
