@@ -58,7 +58,9 @@ def save_generator(gen, path: str | os.PathLike) -> Path:
     """Write the fitted generator, with its shape model embedded, to one ``.npz`` archive.
 
     ``kind="grain-generator"``, ``format_version=2`` (3 with a calibration, whose reference
-    and pilot values it holds); written atomically. The model is stored as
+    and pilot values it holds, and what the fit of its tilt learned: ``cal_lambda``,
+    ``cal_fit``, so that loading does not fit it again; version-3 files without them, written
+    before, are fitted again from the values, to the same numbers); written atomically. The model is stored as
     the bytes of its own archive (``ShapeModel.save``), so the file is gen-contained; so is
     the working model of a ``normalize`` / ``transform`` generator (``work_model_file``), so a
     loaded generator draws exactly the same grains on any machine. Version 1 files (no
