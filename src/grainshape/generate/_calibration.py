@@ -155,8 +155,12 @@ class DescriptorCalibration:
 
         ref, bw = self._scores
         out = np.empty(x.shape)
+        buf = np.empty((len(x), len(ref)))       # one (n, G) work array, operations in place
         for j in range(x.shape[1]):
-            f = ndtr((x[:, j, None] - ref[None, :, j]) / bw[j]).mean(axis=1)
+            np.subtract(x[:, j, None], ref[None, :, j], out=buf)
+            np.divide(buf, bw[j], out=buf)
+            ndtr(buf, out=buf)
+            f = buf.mean(axis=1)
             out[:, j] = ndtri(np.clip(f, _EPS, 1.0 - _EPS))
         return out
 
