@@ -293,11 +293,11 @@ class Kernel:
         against Qhull. Edges flat within the rounding bound (:data:`EDGE_TOLERANCE`) count as
         convex: the hull volume then differs from the mesh volume by round-off.
 
-        Every eighth edge is tested first; only the grains without a reflex edge among them
+        Every 32nd edge is tested first; only the grains without a reflex edge among them
         (rare for real grains) are tested on all edges.
         """
         top = self.top
-        convex = ~_any_reflex(rt, top.edges[::8], top.edge_det[::8])
+        convex = ~_any_reflex(rt, top.edges[::32], top.edge_det[::32])
         left = np.flatnonzero(convex)
         if len(left):
             convex[left] = ~_any_reflex(np.ascontiguousarray(rt[:, left]), top.edges,
