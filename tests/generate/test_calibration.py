@@ -265,6 +265,21 @@ def test_a_batch_measured_in_part_decides_as_the_whole_batch(shifted):
     np.testing.assert_array_equal(gen.sample(3, 17).radii, gen.sample(400, 17).radii[:3])
 
 
+def test_hulls_measured_in_part_are_those_of_the_whole_batch(synthetic_model):
+    gen = GrainGenerator(calibrate=("convexity", "sphericity")).fit(synthetic_model)
+    _, radii = gen._candidates(np.random.default_rng(3))
+    full, full_hull, _ = gen._accept(radii, np.random.default_rng(4))
+    kept, hull, seen = gen._accept(radii, np.random.default_rng(4), 7)
+    assert seen < len(radii) and kept.sum() >= 7
+    np.testing.assert_array_equal(kept[:seen], full[:seen])
+    measured = ~np.isnan(hull)
+    assert measured[:seen].sum() > 0 and not measured[seen:].any()
+    np.testing.assert_array_equal(hull[measured], full_hull[measured])
+    a, b = gen.sample(5, 21), gen.sample(300, 21)
+    np.testing.assert_array_equal(a.radii, b.radii[:5])
+    np.testing.assert_array_equal(a.hull_volume, b.hull_volume[:5])
+
+
 def test_the_saved_tilt_is_not_fitted_again(shifted, tmp_path, monkeypatch):
     gen, _ = shifted
     arrays, meta, _ = load_archive(gen.save(tmp_path / "gen.npz"), kind="grain-generator",
