@@ -233,3 +233,77 @@ def test_few_reference_grains_are_not_over_fitted(grains):
     uncalibrated, calibrated, seen = np.mean(scores, axis=0)
     assert calibrated < uncalibrated - 0.04
     assert calibrated < seen
+
+
+def test_probability_of_a_candidate_does_not_depend_on_the_others():
+    # the stream decides a batch's candidates in parts (only as many as it needs): each
+    # candidate's probability must be the one it gets evaluated with the whole batch
+    rng = np.random.default_rng(43)
+    cal = DescriptorCalibration(("a", "b", "c"), rng.normal(0.2, 0.9, (80, 3)),
+                                rng.normal(size=(3000, 3)))
+    x = rng.normal(size=(517, 3))
+    whole = cal.probability(x)
+    for lo, hi in [(0, 1), (0, 7), (3, 100), (1, 66), (200, 517)]:
+        np.testing.assert_array_equal(cal.probability(x[lo:hi]), whole[lo:hi])
+
+
+def test_a_batch_measured_in_part_decides_as_the_whole_batch(shifted):
+    gen, _ = shifted
+    _, radii = gen._candidates(np.random.default_rng(8))
+    full, _, seen_all = gen._accept(radii, np.random.default_rng(9))
+    assert seen_all == len(radii)
+    for need in (1, 5, 40, 10 ** 6):
+        kept, _, seen = gen._accept(radii, np.random.default_rng(9), need)
+        np.testing.assert_array_equal(kept[:seen], full[:seen])
+        assert not kept[seen:].any()
+        assert kept.sum() >= min(need, full.sum())
+        if need == 1:
+            assert seen < len(radii)                # the rest of the batch was not measured
+        if need == 10 ** 6:
+            assert seen == len(radii)
+    # a short run measures a part of its one batch, and draws the grains of a long one
+    np.testing.assert_array_equal(gen.sample(3, 17).radii, gen.sample(400, 17).radii[:3])
+
+
+def test_hulls_measured_in_part_are_those_of_the_whole_batch(synthetic_model):
+    gen = GrainGenerator(calibrate=("convexity", "sphericity")).fit(synthetic_model)
+    _, radii = gen._candidates(np.random.default_rng(3))
+    full, full_hull, _ = gen._accept(radii, np.random.default_rng(4))
+    kept, hull, seen = gen._accept(radii, np.random.default_rng(4), 7)
+    assert seen < len(radii) and kept.sum() >= 7
+    np.testing.assert_array_equal(kept[:seen], full[:seen])
+    measured = ~np.isnan(hull)
+    assert measured[:seen].sum() > 0 and not measured[seen:].any()
+    np.testing.assert_array_equal(hull[measured], full_hull[measured])
+    a, b = gen.sample(5, 21), gen.sample(300, 21)
+    np.testing.assert_array_equal(a.radii, b.radii[:5])
+    np.testing.assert_array_equal(a.hull_volume, b.hull_volume[:5])
+
+
+def test_the_saved_tilt_is_not_fitted_again(shifted, tmp_path, monkeypatch):
+    gen, _ = shifted
+    arrays, meta, _ = load_archive(gen.save(tmp_path / "gen.npz"), kind="grain-generator",
+                                   max_version=3)
+    assert {"cal_lambda", "cal_fit"} <= set(arrays)
+    # a file written before the fit was saved: fitted again from the values, to the same numbers
+    old = {k: v for k, v in arrays.items() if k not in ("cal_lambda", "cal_fit")}
+    save_archive(tmp_path / "old.npz", kind="grain-generator", format_version=3, arrays=old,
+                 meta=meta)
+    refitted = GrainGenerator.load(tmp_path / "old.npz").calibration_
+
+    def no_fit(*args, **kwargs):
+        raise AssertionError("the saved tilt was fitted again")
+
+    monkeypatch.setattr(DescriptorCalibration, "_fit_tilt", no_fit)
+    loaded = GrainGenerator.load(tmp_path / "gen.npz")
+    for cal in (loaded.calibration_, refitted):
+        np.testing.assert_array_equal(cal._lam, gen.calibration_._lam)
+        assert (cal.cap, cal.acceptance, cal.moment_gap, cal.target_acceptance) == (
+            gen.calibration_.cap, gen.calibration_.acceptance, gen.calibration_.moment_gap,
+            gen.calibration_.target_acceptance)
+    np.testing.assert_array_equal(loaded.sample(60, 4).radii, gen.sample(60, 4).radii)
+    broken = {**arrays, "cal_lambda": arrays["cal_lambda"][:-1]}
+    save_archive(tmp_path / "badtilt.npz", kind="grain-generator", format_version=3,
+                 arrays=broken, meta=meta)
+    with pytest.raises(ModelFileError, match="badtilt.npz: .*invalid calibration.*saved tilt"):
+        GrainGenerator.load(tmp_path / "badtilt.npz")
