@@ -24,9 +24,11 @@ $(STAMP): pyproject.toml
 demo: $(STAMP)
 	$(BIN)/grainshape demo --output $(OUT)
 
-# lint first: a test run that passes has clean code (ruff: src, tests, benchmarks)
+# lint first: a test run that passes has clean code (ruff: src, tests, benchmarks);
+# one BLAS thread per test worker (the workers already take every core: OpenBLAS' own threads
+# would only contend with them, and spin-wait on the small products of the calibration fits)
 test: lint
-	$(BIN)/python -m pytest -q -n $(TEST_JOBS)
+	OPENBLAS_NUM_THREADS=$${OPENBLAS_NUM_THREADS:-1} $(BIN)/python -m pytest -q -n $(TEST_JOBS)
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/run.py
