@@ -16,6 +16,8 @@ Usage::
     nice .venv/bin/python benchmarks/scan_accuracy.py --scenarios noise-0.2,mesh-all
     nice .venv/bin/python benchmarks/scan_accuracy.py --speed         # the speed rows only
     nice .venv/bin/python benchmarks/scan_accuracy.py --s3            # S3 only (1 core)
+    nice .venv/bin/python benchmarks/scan_accuracy.py --scenarios concave-scanner-vertices --worst 5
+    nice .venv/bin/python benchmarks/scan_accuracy.py --scenarios concave-noise-0.2 --stones 54,60
 
 Speed rows: S1, one 30 000-point PLY cloud (0.5 % noise, 1 % stray points, normals) to a measured
 grain (load_scan + descriptors) on one core (BLAS limited to one thread), median of 5 runs
@@ -124,9 +126,13 @@ def _errors(mesh, truth, truth_table) -> dict[str, float]:
     return out
 
 
-def run_scenario(name, indices, folder, seed=0):
+def run_scenario(name, indices, folder, seed=0, only=None):
+    """Per-stone rows (the errors, the stone's name, the surface used and why), the refusals,
+    the times and the surfaces of one scenario; ``only``: these stone indices alone."""
     if name.startswith("concave"):
         indices = concave_stones()
+    if only is not None:
+        indices = [i for i in indices if i in only]
     from grainshape.datasets import stones
     from grainshape.errors import GrainshapeError
     from grainshape.geometry import descriptors
@@ -148,9 +154,30 @@ def run_scenario(name, indices, folder, seed=0):
         times.append(time.perf_counter() - t0)
         surfaces.add(rep.surface)
         rows.append(_errors(mesh, truth, descriptors([truth]).table()))
-        rows[-1]["reason"] = rep.surface_reason
+        rows[-1].update(stone=truth.name, surface=rep.surface, reason=rep.surface_reason,
+                        seconds=times[-1])
         os.unlink(path)
     return rows, refused, times, surfaces
+
+
+#: issue 21's targets on every grain (volume 2 %, area 5 %, sphericity 3 %)
+GRAIN_TARGETS = {"volume": 2.0, "area": 5.0, "sphericity": 3.0}
+
+
+def worst_rows(name, rows, n) -> list[str]:
+    """The ``n`` stones of a scenario farthest from issue 21's per-grain targets (largest
+    error / target), one line each: errors, surface, reason, seconds."""
+    def badness(r):
+        return max(r[k] / t for k, t in GRAIN_TARGETS.items())
+
+    out = []
+    for r in sorted(rows, key=badness, reverse=True)[:n]:
+        flag = " OUTSIDE" if badness(r) > 1 else ""
+        out.append(f"  {name} {r['stone']}: volume {r['volume']:.2f} area {r['area']:.2f} "
+                   f"sphericity {r['sphericity']:.2f} convexity {r['convexity']:.2f} axes "
+                   f"{r['axes']:.2f} | {r['surface']} {r['seconds']:.1f} s{flag} | "
+                   f"{r['reason']}")
+    return out
 
 
 def summarize(name, rows, refused, times, surfaces, n) -> list[str]:
@@ -280,6 +307,11 @@ def main(argv=None) -> int:
     ap.add_argument("--speed", action="store_true", help="only the speed rows")
     ap.add_argument("--s3", action="store_true",
                     help="only the S3 speed row (40 000 points, pinned to one core)")
+    ap.add_argument("--worst", type=int, default=0, metavar="N",
+                    help="also list the N stones of each scenario farthest from issue 21's "
+                         "per-grain targets (their errors, surface and reason); -1: all")
+    ap.add_argument("--stones", default="",
+                    help="comma-separated stone indices: run these alone (with --scenarios)")
     ap.add_argument("--bottom-sweep", action="store_true",
                     help="only the missing-bottom sweep of meshes (the --max-hole default)")
     args = ap.parse_args(argv)
@@ -305,12 +337,21 @@ def main(argv=None) -> int:
                                                  for k, v in TARGETS.items()] + ["s / grain"]
         print("| " + " | ".join(head) + " |")
         print("|" + "---|" * len(head))
-        refusals = []
+        refusals, worst = [], []
+        only = {int(x) for x in args.stones.split(",") if x.strip()} or None
         for name in args.scenarios.split(","):
-            rows, refused, times, surfaces = run_scenario(name.strip(), indices, folder)
+            rows, refused, times, surfaces = run_scenario(name.strip(), indices, folder,
+                                                          only=only)
             print("| " + " | ".join(summarize(name, rows, refused, times, surfaces,
                                               len(indices))) + " |", flush=True)
             refusals += [f"{name}: {r}" for r in refused]
+            if args.worst:
+                worst += worst_rows(name, rows, len(rows) if args.worst < 0 else args.worst)
+        if worst:
+            print("\nper stone, farthest from the per-grain targets (volume 2 %, area 5 %, "
+                  "sphericity 3 %) first:")
+            for line in worst:
+                print(line)
         if refusals:
             print("\nrefused:")
             for r in refusals:

@@ -5,11 +5,13 @@ crosses the surface several times; the radial fit keeps one crossing and rejects
 the other sheets. :func:`implicit_surface` makes no such assumption:
 
 1. **oriented normals**: the normals (from the file, or by principal components of the 16
-   nearest neighbours) are given one consistent sign by propagation over the minimum spanning
-   tree of the k-nearest-neighbour graph weighted by ``1 - |n_i . n_j|`` (Hoppe et al. 1992),
-   each connected part started at its point farthest from the centroid, oriented outward;
-2. **signed distance**: the implicit moving-least-squares distance (Kolluri 2008)
-   ``f(x) = sum_i w_i(x) n_i . (x - p_i) / sum_i w_i(x)`` over the 12 nearest points, Gaussian
+   nearest neighbours) are given one consistent sign by :mod:`grainshape.io._orient`
+   (spanning-tree propagation, Hoppe et al. 1992, each connected part started at its point
+   farthest from the centroid, oriented outward);
+2. **signed distance** (:mod:`grainshape.io._imls`): the implicit moving-least-squares
+   distance ``f(x) = sum_i w_i(x) d_i(x) / sum_i w_i(x)`` over the 12 nearest points, ``d_i``
+   the distance along ``n_i`` to point ``i``'s osculating quadric (within the reach of the
+   neighbours it was fitted to; beyond it the quadric's height is not extrapolated), Gaussian
    weights ``w_i = exp(-|x - p_i|^2 / h_i^2)`` whose width follows the local point spacing
    (``h_i`` the mean distance of point ``i`` to its 8 nearest neighbours, at least
    three times the noise): sparse regions (a large flat triangle's vertices) are bridged, noise is
@@ -17,9 +19,14 @@ the other sheets. :func:`implicit_surface` makes no such assumption:
 3. **zero set**: ``f`` is evaluated on the grid nodes near the points (a band a few cells wider than
    the sparsest spacing), the other nodes are inside or outside as the connected region of the
    grid they belong to (a region touching the grid's border is outside; another takes the sign of
-   the band nodes around it), and :func:`~grainshape.io._marching.marching_tetrahedra` extracts
-   the closed surface ``f = 0``. The grid step is the median point spacing, at most 1/48 and at
-   least 1/200 of the cloud's largest extent.
+   the distance at a few of its nodes). Where the distance at the band's edge disagrees with
+   the region beyond (:func:`band_mismatch`), the normals nearby face the wrong way: the
+   subtrees of the orientation's spanning tree that hold the points nearest to those places
+   are tried flipped, and the flip that leaves the fewest mismatched nodes is kept (up to three
+   times; stone_106's pit). One solid is kept (:func:`_one_solid`: the largest inside region,
+   its bubbles filled), and :func:`~grainshape.io._marching.marching_tetrahedra` extracts
+   the closed surface ``f = 0``. The grid step is 1.5 times the median point spacing, at most
+   1/48 and at least 1/200 of the cloud's largest extent.
 
 The grain's properties are then measured on this mesh like on any other, and its radial function
 is sampled from it as from a mesh (the outermost crossing of each ray).
@@ -32,6 +39,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import MeshQualityError
+from ._orient import orient_normals, orientation_tree, subtree_flips
 
 __all__ = ["ImplicitSurface", "implicit_surface", "orient_normals"]
 
@@ -153,55 +161,6 @@ def on_surface(points: np.ndarray, which: np.ndarray, seeds: np.ndarray, *,
     return on & linked[lab[which]]
 
 
-def orient_normals(points: np.ndarray, normals: np.ndarray, *, k: int = _ORIENT_K,
-                   neighbours: np.ndarray | None = None):
-    """Normals with one consistent outward sign (spanning-tree propagation); also how many were flipped."""
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import (
-        breadth_first_order,
-        connected_components,
-        minimum_spanning_tree,
-    )
-    from scipy.spatial import cKDTree
-
-    n = len(points)
-    nrm = normals / np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-300)
-    k = min(k, n - 1)
-    nb = neighbours if neighbours is not None else cKDTree(points).query(points, k=k + 1)[1]
-    nb = nb[:, :k + 1]
-    i = np.repeat(np.arange(n), k)
-    j = nb[:, 1:].ravel()
-    w = 1.0 - np.abs(np.einsum("ij,ij->i", nrm[i], nrm[j])) + 1e-6
-    g = coo_matrix((w, (i, j)), shape=(n, n)).tocsr()
-    g = g.maximum(g.T)
-    tree = minimum_spanning_tree(g)
-    tree = (tree + tree.T).tocsr()
-    n_comp, lab = connected_components(tree, directed=False)
-    centre = points.mean(axis=0)
-    far = np.einsum("ij,ij->i", points - centre, points - centre)
-    parent = np.arange(n)
-    flip_root = np.zeros(n, bool)
-    for c in range(n_comp):  # one breadth-first walk per connected part (usually one)
-        members = np.flatnonzero(lab == c)
-        root = int(members[np.argmax(far[members])])
-        _, pred = breadth_first_order(tree, root, directed=False, return_predecessors=True)
-        sel = pred >= 0
-        parent[sel] = pred[sel]
-        flip_root[root] = float(nrm[root] @ (points[root] - centre)) < 0
-    is_root = parent == np.arange(n)
-    # parity of each point relative to its root, by pointer jumping along the tree
-    parity = ~is_root & (np.einsum("ij,ij->i", nrm, nrm[parent]) < 0)
-    anc = parent.copy()
-    for _ in range(64):  # log2(depth) passes
-        if is_root[anc].all():
-            break
-        parity = parity ^ parity[anc]
-        anc = anc[anc]
-    parity = parity ^ flip_root[anc]
-    out = np.where(parity[:, None], -nrm, nrm)
-    return out, int(parity.sum())
-
-
 def _frames(nrm):
     """(N, 2, 3) two unit tangents orthogonal to each unit normal."""
     a = np.where((np.abs(nrm[:, 0]) < 0.9)[:, None], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0])
@@ -227,11 +186,13 @@ def point_quadrics(pts, nrm, nb):
     scale = np.einsum("nii->n", ata) / 3.0
     ata += (_RIDGE * scale + 1e-300)[:, None, None] * np.eye(3)
     c = np.linalg.solve(ata, np.einsum("nki,nk->ni", a, z)[..., None])[..., 0]
-    return fr, c
+    reach = np.sqrt((t ** 2).sum(axis=2).max(axis=1))
+    return fr, c, reach
 
 
-def _imls(x, pts, nrm, width, tree, quad=None):
-    """Implicit moving-least-squares signed distance at the points ``x``.
+def _imls(x, pts, nrm, width, tree, quad):
+    """Implicit moving-least-squares signed distance at the points ``x``
+    (:func:`~grainshape.io._imls.imls_values`).
 
     Each point contributes its signed distance along its normal to its tangent plane, less
     the height of its osculating quadric at the tangential offset (``quad``, from
@@ -240,18 +201,140 @@ def _imls(x, pts, nrm, width, tree, quad=None):
     between sparse points (the plane of a point lies outside a convex surface everywhere
     but at the point).
     """
+    from ._imls import imls_values
+
     k = min(_IMLS_K, len(pts))
     d, nb = tree.query(x, k=k)
-    z = (d / width[nb]) ** 2
-    w = np.exp(-(z - z.min(axis=1, keepdims=True)))
-    off = x[:, None, :] - pts[nb]
-    plane = np.einsum("nkj,nkj->nk", nrm[nb], off)
-    if quad is not None:
-        fr, c = quad
-        t = np.einsum("nkj,nkaj->nka", off, fr[nb])
-        plane = plane - (c[nb, 0] * t[..., 0] ** 2 + c[nb, 1] * t[..., 0] * t[..., 1]
-                         + c[nb, 2] * t[..., 1] ** 2)
-    return (w * plane).sum(axis=1) / w.sum(axis=1)
+    return imls_values(x, nb.reshape(len(x), k), d.reshape(len(x), k), pts, nrm, width, *quad)
+
+
+def band_mismatch(values, near):
+    """(nx, ny, nz) bool: the band nodes (``near``) next to a node beyond the band (one of their
+    6 neighbours) of the other sign. The band holds the surface with a margin, so the distance
+    at its edge has the sign of the region beyond: a mismatch is a place where the normals of
+    the points nearby face the wrong way (the surface then runs along the band's edge)."""
+    neg = values < 0
+    out = np.zeros(values.shape, bool)
+    for axis in range(3):
+        for shift in (1, -1):
+            out |= ~np.roll(near, shift, axis) & (np.roll(neg, shift, axis) != neg)
+    return out & near
+
+
+class _BandField:
+    """The implicit distance on the band's nodes, the sign of each grid region beyond it
+    (probed at a few of its nodes), and the nodes' nearest points kept, so that the values after
+    flipping a few normals are recomputed on the nodes those points reach only."""
+
+    def __init__(self, near, cells, origin, step, pts, width, tree, big):
+        from scipy import ndimage
+
+        self.cells, self.near, self.big = cells, near, big
+        self.pts, self.width = pts, width
+        grid = np.indices(cells).reshape(3, -1).T
+        self.position = lambda idx: origin + step * grid[idx]
+        k = min(_IMLS_K, len(pts))
+        self.band = np.flatnonzero(near)
+        self.x = self.position(self.band)
+        self.d, self.nb = (a.reshape(len(self.x), k) for a in tree.query(self.x, k=k))
+        lab, n_lab = ndimage.label(~near.reshape(cells))
+        self.lab = lab.ravel()
+        self.n_lab = n_lab
+        border = np.zeros(n_lab + 1, bool)
+        on_border = ((grid == 0) | (grid == np.array(cells) - 1)).any(axis=1)
+        border[self.lab[on_border]] = True
+        self.inner = np.flatnonzero(~border[1:]) + 1
+        if len(self.inner):
+            # a region inside takes the sign of the distance at a few of its nodes
+            order = np.argsort(self.lab, kind="stable")
+            starts = np.searchsorted(self.lab[order], self.inner)
+            probe = order[np.minimum(starts[:, None] + np.arange(5)[None, :], len(order) - 1)]
+            self.same = self.lab[probe] == self.inner[:, None]
+            self.probe_x = self.position(probe.ravel())
+            pd, pn = tree.query(self.probe_x, k=k)
+            self.probe_d, self.probe_nb = pd.reshape(len(self.probe_x), k), pn.reshape(
+                len(self.probe_x), k)
+        self.tree = tree
+
+    def _imls(self, x, nb, d, nrm, quad):
+        from ._imls import imls_values
+
+        return imls_values(x, nb, d, self.pts, nrm, self.width, *quad)
+
+    def values(self, nrm, quad, previous=None, changed=None):
+        """(nx, ny, nz) values; with ``previous`` values and the ``changed`` (N,) bool points
+        whose normals changed, only the nodes whose neighbours include one are recomputed."""
+        if previous is None:
+            values = np.zeros(int(np.prod(self.cells)))
+            values[self.band] = self._imls(self.x, self.nb, self.d, nrm, quad)
+        else:
+            values = previous.ravel().copy()
+            hit = np.flatnonzero(changed[self.nb].any(axis=1))
+            values[self.band[hit]] = self._imls(self.x[hit], self.nb[hit], self.d[hit], nrm,
+                                                quad)
+        sign = np.ones(self.n_lab + 1)
+        if len(self.inner):
+            fp = self._imls(self.probe_x, self.probe_nb, self.probe_d, nrm,
+                            quad).reshape(self.same.shape)
+            sign[self.inner] = np.where((np.sign(fp) * self.same).sum(axis=1) < 0, -1.0, 1.0)
+        far = ~self.near
+        values[far] = self.big * sign[self.lab[far]]
+        return values.reshape(self.cells)
+
+
+def _repair_orientation(values, field, nrm, quad, otree, rounds: int = 3, evaluations: int = 24):
+    """The field, normals and number of normals flipped after up to ``rounds`` repairs of the
+    orientation: while some band nodes mismatch (:func:`band_mismatch`), the subtrees of the
+    orientation tree that :func:`~grainshape.io._orient.subtree_flips` proposes for the points
+    nearest to them (nested: each holds most of those points) are tried, at most
+    ``evaluations`` of them, and the one leaving the fewest mismatched nodes is kept when it
+    lowers their count. Costs nothing when nothing mismatches."""
+    near = field.near.reshape(field.cells)
+    bad = band_mismatch(values, near)
+    count, repaired = int(bad.sum()), 0
+    for _ in range(rounds):
+        if not count:
+            break
+        blamed = field.tree.query(field.position(np.flatnonzero(bad.ravel())))[1]
+        best = None
+        for flip in subtree_flips(otree, blamed, tries=evaluations):
+            n2 = np.where(flip[:, None], -nrm, nrm)
+            q2 = (quad[0], np.where(flip[:, None], -quad[1], quad[1]), quad[2])
+            v2 = field.values(n2, q2, values, flip)
+            b2 = band_mismatch(v2, near)
+            if best is None or b2.sum() < best[0]:
+                best = (int(b2.sum()), v2, n2, q2, b2, int(flip.sum()))
+        if best is None or best[0] >= count:
+            break
+        count, values, nrm, quad, bad, n_flip = best
+        repaired += n_flip
+    return values, nrm, repaired
+
+
+def _one_solid(values, big):
+    """``values`` with one inside region: the largest connected region of negative nodes (26
+    neighbours: a superset of the marching tetrahedra's edges) kept, the others made positive
+    (specks of the distance's noise away from the grain), and the positive regions it encloses
+    (bubbles, cavities) made negative. The zero set is then the grain's outer surface alone:
+    the nodes changed are not neighbours of the ones kept on the other side of it, so the kept
+    surface is unchanged, and the mesh check has no components to sort out."""
+    from scipy import ndimage
+
+    full = np.ones((3, 3, 3), bool)
+    inside = values < 0
+    lab, n = ndimage.label(inside, structure=full)
+    if n > 1:
+        size = np.bincount(lab.ravel())
+        size[0] = 0
+        inside = lab == int(np.argmax(size))
+    lab, n = ndimage.label(~inside, structure=full)
+    border = np.unique(np.concatenate([lab[[0, -1]].ravel(), lab[:, [0, -1]].ravel(),
+                                       lab[:, :, [0, -1]].ravel()]))
+    inside |= ~np.isin(lab, border)
+    out = values.copy()
+    out[~inside & (values < 0)] = big
+    out[inside & (values >= 0)] = -big
+    return out
 
 
 def implicit_surface(points, normals, spacing, *, noise: float = 0.0, where: str = "<points>"):
@@ -288,7 +371,7 @@ def implicit_surface(points, normals, spacing, *, noise: float = 0.0, where: str
     _, nb = tree.query(pts, k=min(17, len(pts)))
     q = pts[nb] - pts[nb].mean(axis=1, keepdims=True)
     pca = np.linalg.eigh(np.einsum("nki,nkj->nij", q, q))[1][:, :, 0]
-    pca, flipped = orient_normals(pts, pca, neighbours=nb)
+    pca, flipped, otree = orientation_tree(pts, pca, neighbours=nb)
     if normals is None:
         nrm = pca
     else:
@@ -313,31 +396,13 @@ def implicit_surface(points, normals, spacing, *, noise: float = 0.0, where: str
     occ = (cell_reach > 0).reshape(cells)
     dist, nearest = ndimage.distance_transform_edt(~occ, return_indices=True)
     near = (dist.ravel() <= cell_reach[np.ravel_multi_index(nearest.reshape(3, -1), cells)])
-    grid = np.indices(cells).reshape(3, -1).T
-    nodes_near = origin + step * grid[near]
-    values = np.zeros(len(grid))
-    values[near] = _imls(nodes_near, pts, nrm, width, tree, quad)
-    # the other nodes: one sign per connected region of the grid
-    lab, n_lab = ndimage.label(~near.reshape(cells))
-    lab = lab.ravel()
-    border = np.zeros(n_lab + 1, bool)
-    on_border = ((grid == 0) | (grid == np.array(cells) - 1)).any(axis=1)
-    border[lab[on_border]] = True
-    sign = np.ones(n_lab + 1)
-    inner = np.flatnonzero(~border[1:]) + 1
-    if len(inner):
-        # a region inside takes the sign of the distance at a few of its nodes
-        order = np.argsort(lab, kind="stable")
-        starts = np.searchsorted(lab[order], inner)
-        probe = order[np.minimum(starts[:, None] + np.arange(5)[None, :], len(order) - 1)]
-        same = lab[probe] == inner[:, None]
-        fp = _imls(origin + step * grid[probe.ravel()], pts, nrm, width, tree,
-                  quad).reshape(probe.shape)
-        sign[inner] = np.where((np.sign(fp) * same).sum(axis=1) < 0, -1.0, 1.0)
-    values[~near] = float(reach.max()) * sign[lab[~near]]
-    values = values.reshape(cells)
+    field = _BandField(near, cells, origin, step, pts, width, tree, big=float(reach.max()))
+    values = field.values(nrm, quad)
+    values, nrm, repaired = _repair_orientation(values, field, nrm, quad, otree)
+    flipped += repaired
     if not (values < 0).any():
         raise MeshQualityError(where, "no inside found for the implicit surface of the points "
                                       "(are the normals consistent?)")
+    values = _one_solid(values, float(reach.max()))
     v, f = marching_tetrahedra(values, origin, step)
     return ImplicitSurface(v, f, step, cells, flipped)

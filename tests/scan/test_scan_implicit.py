@@ -1,0 +1,133 @@
+"""The implicit surface's parts: the compiled distance, the one-solid rule, the band mismatch
+and the repair of the normals' orientation (stone_106's pit)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from grainshape.datasets import stones
+from grainshape.geometry import descriptors
+from grainshape.io import check_mesh
+from grainshape.io._imls import _compiled, imls_values
+from grainshape.io._implicit import _one_solid, band_mismatch
+from grainshape.io._orient import OrientationTree, orientation_tree, subtree_flips
+from grainshape.scan import simulate_scan, surface_from_scan
+
+TARGETS = {"volume": 0.02, "area": 0.05, "sphericity": 0.03}
+
+
+def _sphere_field(n=41, r=1.0, g=0.08):
+    x = (np.arange(n) - n // 2) * g
+    xx, yy, zz = np.meshgrid(x, x, x, indexing="ij")
+    return np.sqrt(xx**2 + yy**2 + zz**2) - r, (xx, yy, zz)
+
+
+def test_compiled_distance_agrees_with_the_array_expressions():
+    if _compiled() is None:
+        pytest.skip("numba not installed (or GRAINSHAPE_NO_NUMBA set)")
+    rng = np.random.default_rng(3)
+    n, m, k = 500, 300, 12
+    pts = rng.normal(size=(n, 3))
+    nrm = rng.normal(size=(n, 3))
+    nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
+    fr = rng.normal(size=(n, 2, 3))
+    c = rng.normal(size=(n, 3))
+    reach = rng.uniform(0.1, 1.0, n)
+    width = rng.uniform(0.2, 0.5, n)
+    x = rng.normal(size=(m, 3))
+    nb = rng.integers(0, n, size=(m, k))
+    d = np.linalg.norm(x[:, None] - pts[nb], axis=2)
+    a = imls_values(x, nb, d, pts, nrm, width, fr, c, reach)
+    b = imls_values(x, nb, d, pts, nrm, width, fr, c, reach, compiled=False)
+    np.testing.assert_allclose(a, b, rtol=1e-10, atol=1e-12)
+
+
+def test_the_distance_of_a_plane_is_the_height_above_it():
+    """Points of the plane z = 0 with normal +z and flat quadrics: f(x) = x_z exactly."""
+    rng = np.random.default_rng(0)
+    pts = np.c_[rng.uniform(-1, 1, (200, 2)), np.zeros(200)]
+    nrm = np.tile([0.0, 0.0, 1.0], (200, 1))
+    fr = np.tile(np.array([[1.0, 0, 0], [0, 1.0, 0]]), (200, 1, 1))
+    x = np.c_[rng.uniform(-0.5, 0.5, (50, 2)), rng.uniform(-0.3, 0.3, 50)]
+    nb = np.argsort(np.linalg.norm(x[:, None] - pts[None], axis=2), axis=1)[:, :12]
+    d = np.linalg.norm(x[:, None] - pts[nb], axis=2)
+    for compiled in (True, False):
+        f = imls_values(x, nb, d, pts, nrm, np.full(200, 0.2), fr, np.zeros((200, 3)),
+                        np.ones(200), compiled=compiled)
+        np.testing.assert_allclose(f, x[:, 2], atol=1e-12)
+
+
+def test_one_solid_drops_specks_and_fills_bubbles():
+    f, (xx, yy, zz) = _sphere_field()
+    speck = np.sqrt((xx - 1.3) ** 2 + yy**2 + zz**2) - 0.15     # a speck outside the sphere
+    bubble = 0.3 - np.sqrt(xx**2 + yy**2 + zz**2)                # a cavity inside it
+    values = np.minimum(np.maximum(f, bubble), speck)
+    out = _one_solid(values, 9.0)
+    inside = out < 0
+    from scipy import ndimage
+
+    assert ndimage.label(inside, structure=np.ones((3, 3, 3)))[1] == 1
+    assert ndimage.label(~inside, structure=np.ones((3, 3, 3)))[1] == 1
+    np.testing.assert_array_equal(inside, f < 0)  # exactly the sphere's solid
+    # the nodes next to the kept surface keep their values
+    keep = np.abs(f) < 0.1
+    np.testing.assert_array_equal(out[keep], values[keep])
+
+
+def test_band_mismatch_finds_a_wrong_sign_patch_only():
+    f, (xx, yy, zz) = _sphere_field()
+    near = np.abs(f) < 0.25
+    values = np.where(near, f, np.sign(f) * 9.0)
+    assert not band_mismatch(values, near).any()
+    patch = near & (zz > 0.7)                       # a cap whose distance has the wrong sign
+    wrong = np.where(patch, -values, values)
+    bad = band_mismatch(wrong, near)
+    assert bad.any() and (bad <= patch).all()
+
+
+def test_subtree_flips_are_the_subtrees_holding_most_blamed_points():
+    """A random tree: each proposed mask is one subtree (its root and every descendant,
+    checked by walking up the parents), holds more than half of the blamed points, and the
+    masks are nested."""
+    rng = np.random.default_rng(1)
+    pts = rng.normal(size=(300, 3))
+    nrm = pts / np.linalg.norm(pts, axis=1, keepdims=True)
+    _, _, tree = orientation_tree(pts, nrm)
+    assert isinstance(tree, OrientationTree)
+    n = len(pts)
+    leaf = int(tree.order[-1])
+    blamed = np.array([leaf] * 5 + [int(tree.parent[leaf])] * 3)
+    masks = subtree_flips(tree, blamed, tries=50)
+    assert masks
+    for mask in masks:
+        root = [i for i in np.flatnonzero(mask) if not mask[tree.parent[i]]
+                or tree.parent[i] == i]
+        assert len(root) == 1
+        for i in range(n):  # i is in the mask iff root[0] is i or one of its ancestors
+            a, hit = i, i == root[0]
+            while tree.parent[a] != a and not hit:
+                a = tree.parent[a]
+                hit = a == root[0]
+            assert mask[i] == hit
+        assert np.isin(blamed, np.flatnonzero(mask)).sum() > len(blamed) / 2
+        assert mask.sum() <= n / 2
+    sizes = [m.sum() for m in masks]
+    assert all((masks[i] <= masks[i + 1]).all() for i in range(len(masks) - 1))
+    assert sizes == sorted(sizes)
+
+
+@pytest.mark.slow
+def test_the_pit_of_stone_106_is_reconstructed():
+    """The vertex set of a decimated scanner mesh of stone_106, whose pit (a cavity of 1.5 % of
+    the area behind a narrow neck) had its walls' normals facing into the solid: the implicit
+    surface then ran along the band's edge (area 6.5 % high, sphericity 7.4 % low)."""
+    truth = stones()[106]
+    scan = simulate_scan(truth, kind="vertices", vertex_base=2, levels=(0, 4),
+                         refine_power=25.0, noise=0.0, normals=None, rng=106)
+    mesh, rep = surface_from_scan(scan.points)
+    assert rep.surface == "implicit"
+    a, b = descriptors([check_mesh(mesh)]).table(), descriptors([truth]).table()
+    err = {k: abs(a[k][0] / b[k][0] - 1) for k in TARGETS}
+    assert all(err[k] <= TARGETS[k] for k in TARGETS), err
+    assert err["sphericity"] < 0.02, err
