@@ -51,6 +51,8 @@ _ORIENT_K = 10
 _PLANE_K = 12
 _STEP = 1.5       # grid step = _STEP x the median point spacing
 _QUAD_K = 12      # neighbours of each point's quadric
+_MISMATCH_SHARE = 1e-3  # orientation repair: mismatched band nodes, share of the band ...
+_MISMATCH_MIN = 10      # ... and number, below which nothing is tried
 _RIDGE = 1e-3     # ridge of the quadric fits, relative to the mean squared tangential offset
 
 
@@ -288,12 +290,16 @@ def _repair_orientation(values, field, nrm, quad, otree, rounds: int = 3, evalua
     orientation tree that :func:`~grainshape.io._orient.subtree_flips` proposes for the points
     nearest to them (nested: each holds most of those points) are tried, at most
     ``evaluations`` of them, and the one leaving the fewest mismatched nodes is kept when it
-    lowers their count. Costs nothing when nothing mismatches."""
+    lowers their count. Nothing is tried while fewer than ``_MISMATCH_SHARE`` of the band's
+    nodes (and ``_MISMATCH_MIN``) mismatch: a node or two where the noise puts the distance's
+    zero near the band's edge (2 of 88 000 on a 40 000-point cloud of stone_054 at 0.5 % noise;
+    stone_106's pit: 154 of 36 600)."""
     near = field.near.reshape(field.cells)
     bad = band_mismatch(values, near)
     count, repaired = int(bad.sum()), 0
+    least = max(_MISMATCH_MIN, _MISMATCH_SHARE * len(field.band))
     for _ in range(rounds):
-        if not count:
+        if count < least:
             break
         blamed = field.tree.query(field.position(np.flatnonzero(bad.ravel())))[1]
         best = None
@@ -405,4 +411,31 @@ def implicit_surface(points, normals, spacing, *, noise: float = 0.0, where: str
                                       "(are the normals consistent?)")
     values = _one_solid(values, float(reach.max()))
     v, f = marching_tetrahedra(values, origin, step)
+    v, f = _largest_shell(v, f)
     return ImplicitSurface(v, f, step, cells, flipped)
+
+
+def _largest_shell(v, f):
+    """The component of the marching tetrahedra's mesh (closed and outward by construction)
+    that holds the most volume, its vertices renumbered: the inside region kept by
+    :func:`_one_solid` is connected through its nodes' 26 neighbours, the tetrahedra's edges
+    join fewer, so a few nodes touching it at a corner may make a shell of their own."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    if not len(f):
+        return v, f
+    n = len(v)
+    g = coo_matrix((np.ones(2 * len(f)), (np.r_[f[:, 0], f[:, 1]], np.r_[f[:, 1], f[:, 2]])),
+                   shape=(n, n))
+    n_comp, lab = connected_components(g, directed=False)
+    if n_comp == 1:
+        return v, f
+    c = v.mean(axis=0)
+    a, b, d = (v[f[:, i]] - c for i in range(3))
+    vol = np.bincount(lab[f[:, 0]], weights=np.einsum("ij,ij->i", a, np.cross(b, d)),
+                      minlength=n_comp)
+    f = f[lab[f[:, 0]] == int(np.argmax(vol))]
+    used = np.zeros(n, bool)
+    used[f.ravel()] = True
+    return v[used], (np.cumsum(used) - 1)[f]

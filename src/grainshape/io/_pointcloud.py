@@ -38,6 +38,21 @@ from ._check import volume_centroid
 __all__ = ["surface_from_points"]
 
 _CENTRE_TOL = 1e-9  # relative to the bounding-box diagonal
+#: from this centre update on, a triangulation with more than _EARLY_FOLDS times the tolerated
+#: share of folds ends the attempt (the centre then moves by a small fraction of its first
+#: moves; each update costs one convex hull: 0.2 s for 30 000 points)
+_EARLY_ITER = 3
+_EARLY_FOLDS = 3.0
+
+
+def _fold_share(points, faces, centre, max_fold_angle):
+    """Share of the triangles seen from ``centre`` at more than ``max_fold_angle`` degrees."""
+    a, b, c = (points[faces[:, i]] - centre for i in range(3))
+    normal = np.cross(b - a, c - a)
+    ray = (a + b + c) / 3.0
+    cos = np.einsum("ij,ij->i", a, normal) / (np.linalg.norm(normal, axis=1)
+                                               * np.linalg.norm(ray, axis=1) + 1e-300)
+    return float(np.mean(cos < np.cos(np.radians(max_fold_angle))))
 
 
 def _triangulate(points: np.ndarray, centre: np.ndarray, where: str):
@@ -129,6 +144,16 @@ def surface_from_points(points, *, name: str = "", source: str = "", unit: str =
         if not inside:
             raise StarShapeError(where, "the centroid falls outside the points (no direction "
                                         "surrounds it); the grain is not star-shaped about it")
+        folds = _fold_share(pts[keep], faces, centre, max_fold_angle) if (
+            n_iter >= _EARLY_ITER) else 0.0
+        if folds > _EARLY_FOLDS * max_fold_fraction:
+            # the centre is near its final place: no centre update will bring the folds down
+            # to the share tolerated (a grain that is not star-shaped; each update costs a hull)
+            raise StarShapeError(where, "the points do not describe a star-shaped grain about "
+                                        f"its centroid: {100 * folds:.2f}% of {len(faces)} "
+                                        "triangles are bad (folds or facing the centre, seen at "
+                                        f"more than {max_fold_angle:g} degrees, after {n_iter} "
+                                        "centre updates)")
         _, new_centre = volume_centroid(pts[keep], faces)
         move = float(np.linalg.norm(new_centre - centre))
         centre = new_centre

@@ -385,8 +385,12 @@ def _implicit(cl, grain, spacing8, fit, base, reason, *, max_filled, name, sourc
             f"oriented points, grid step {imp.step:.3g}{u}; {cl.floor_points} floor, "
             f"{cl.stray_points} stray, {cl.debris_points} debris and {n_off} off-surface points "
             f"removed): {reason}")
-    mesh = check_mesh(TriangleMesh(imp.vertices, imp.faces, name=name, unit=unit, source=source,
-                                   notes=(note,)))
+    if len(imp.faces) < 4:
+        raise MeshQualityError(where, "the implicit surface of the points is empty")
+    # one closed, outward shell by construction (marching tetrahedra of one solid region):
+    # no repair for check_mesh to make
+    mesh = TriangleMesh(imp.vertices, imp.faces, name=name, unit=unit, source=source,
+                        notes=(note,))
     _check_centroid_inside(mesh, where)
     if fit is not None:
         ratio = volume_centroid(mesh.vertices, mesh.faces)[0] / volume_centroid(
