@@ -20,10 +20,11 @@ Usage::
     nice .venv/bin/python benchmarks/scan_accuracy.py --scenarios concave-noise-0.2 --stones 54,60
 
 Speed rows: S1, one 30 000-point PLY cloud (0.5 % noise, 1 % stray points, normals) to a measured
-grain (load_scan + descriptors) on one core (BLAS limited to one thread), median of 5 runs
-(S3 is pinned to one core, as ``taskset -c 0``, and prints its cpu time and the load beside);
+grain (load_scan + descriptors) on one core (BLAS limited to one thread), median of 5 runs;
 S2, a batch of 8 such files with load_grains, --jobs 1 and 2; S3, a 40 000-point cloud (the issue's
-target: at most 2 s on one core); S4, a 40 000-point cloud of a concave stone (implicit surface).
+target: at most 2 s on one core); S4, a 40 000-point cloud of a concave stone (implicit surface);
+S5, the 27 000-point vertex set of a concave stone (the star mesh tried, then the implicit
+surface). S3, S4 and S5 are pinned to one core and give their cpu times beside the wall times.
 The ``concave-*`` scenarios run on the stones that are not star-shaped about their centroid
 (:func:`concave_stones`: 42 of the 132 on 2562 directions), whatever ``--every`` says; their targets
 (issue 21: volume 2 %, area 5 %, sphericity 3 %) are printed beside.
@@ -120,9 +121,11 @@ def _errors(mesh, truth, truth_table) -> dict[str, float]:
     from grainshape.geometry import descriptors
 
     t = descriptors([mesh]).table()
-    out = {k: 100.0 * abs(t[k][0] / truth_table[k][0] - 1.0)
-           for k in ("volume", "area", "sphericity", "convexity")}
+    signed = {k: 100.0 * (t[k][0] / truth_table[k][0] - 1.0)
+              for k in ("volume", "area", "sphericity", "convexity")}
+    out = {k: abs(v) for k, v in signed.items()}
     out["axes"] = _axes_angle(mesh, truth)
+    out["signed"] = signed
     return out
 
 
@@ -166,15 +169,17 @@ GRAIN_TARGETS = {"volume": 2.0, "area": 5.0, "sphericity": 3.0}
 
 def worst_rows(name, rows, n) -> list[str]:
     """The ``n`` stones of a scenario farthest from issue 21's per-grain targets (largest
-    error / target), one line each: errors, surface, reason, seconds."""
+    error / target), one line each: signed errors (%; axes in degrees), surface, reason,
+    seconds."""
     def badness(r):
         return max(r[k] / t for k, t in GRAIN_TARGETS.items())
 
     out = []
     for r in sorted(rows, key=badness, reverse=True)[:n]:
         flag = " OUTSIDE" if badness(r) > 1 else ""
-        out.append(f"  {name} {r['stone']}: volume {r['volume']:.2f} area {r['area']:.2f} "
-                   f"sphericity {r['sphericity']:.2f} convexity {r['convexity']:.2f} axes "
+        e = r["signed"]
+        out.append(f"  {name} {r['stone']}: volume {e['volume']:+.2f} area {e['area']:+.2f} "
+                   f"sphericity {e['sphericity']:+.2f} convexity {e['convexity']:+.2f} axes "
                    f"{r['axes']:.2f} | {r['surface']} {r['seconds']:.1f} s{flag} | "
                    f"{r['reason']}")
     return out
@@ -191,16 +196,39 @@ def summarize(name, rows, refused, times, surfaces, n) -> list[str]:
     return cells
 
 
-def _s3_row(wall, cpu, load) -> str:
-    """The S3 row: wall and cpu times of the runs on one core, and the load beside them."""
+def _pinned_row(row, work, wall, cpu, load, target=2.0) -> str:
+    """One speed row: wall and cpu times of the runs on one core, and the load beside them."""
     mw, mcpu = statistics.median(wall), statistics.median(cpu)
-    verdict = ("met" if mw <= 2 else
-               f"{'met in cpu time' if mcpu <= 2 else 'NOT met'}; wall {mw / mcpu:.1f} x cpu: "
-               f"the core is shared (load {load:.1f} on {os.cpu_count()} cores)")
-    return (f"| S3 | one 40 400-point PLY cloud (0.5 % noise, 1 % stray, normals) -> measured "
-            f"grain, pinned to 1 core | wall {mw:.2f} s (runs {', '.join(f'{x:.2f}' for x in wall)})"
-            f"; cpu {mcpu:.2f} s (runs {', '.join(f'{x:.2f}' for x in cpu)}) | <= 2 s | "
-            f"{verdict} |")
+    if mw <= target:
+        verdict = "met"
+    else:
+        verdict = (f"{'met in cpu time' if mcpu <= target else 'NOT met'}; wall {mw / mcpu:.1f} "
+                   f"x cpu: the core is shared (load {load:.1f} on {os.cpu_count()} cores)")
+    return (f"| {row} | {work}, pinned to 1 core | wall {mw:.2f} s (runs "
+            f"{', '.join(f'{x:.2f}' for x in wall)}); cpu {mcpu:.2f} s (runs "
+            f"{', '.join(f'{x:.2f}' for x in cpu)}) | <= {target:g} s | {verdict} |")
+
+
+def _pinned(fn, runs=5):
+    """``fn()`` after one warm-up run, ``runs`` times on one core (as ``taskset -c N``: the
+    process cannot use a second one): wall times, cpu times, the load average before, and the
+    last result."""
+    cores = os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else None
+    if cores:
+        os.sched_setaffinity(0, {min(cores)})
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    wall, cpu = [], []
+    try:
+        out = fn()
+        for _ in range(runs):
+            t0, c0 = time.perf_counter(), time.process_time()
+            out = fn()
+            wall.append(time.perf_counter() - t0)
+            cpu.append(time.process_time() - c0)
+    finally:
+        if cores:
+            os.sched_setaffinity(0, cores)
+    return wall, cpu, load, out
 
 
 def speed_rows(folder, only_s3=False) -> list[str]:
@@ -216,54 +244,45 @@ def speed_rows(folder, only_s3=False) -> list[str]:
                                             rng=8), Path(folder) / "speed_40k.ply")
     concave_path = write_scan_ply(simulate_scan(st[54], n_points=40_000, noise=0.005, rng=54),
                                   Path(folder) / "speed_concave.ply")
+    vertex_path = write_scan_ply(simulate_scan(st[54], kind="vertices", levels=(1, 4), noise=0.0,
+                                               normals=None, rng=54),
+                                 Path(folder) / "speed_concave_vertices.ply")
     out = []
+
+    def measured(path):
+        def run():
+            mesh, rep = load_scan(path, unit="cm")
+            descriptors([mesh])
+            return rep
+        return run
+
     with blas_threads(1):
-        def one():
-            mesh, _ = load_scan(paths[0], unit="cm")
-            return descriptors([mesh])
-
-        def big():
-            mesh, _ = load_scan(big_path, unit="cm")
-            return descriptors([mesh])
-
-        one()  # warm-up: imports, the direction spheres
+        wall, cpu, load, rep = _pinned(measured(big_path))
+        out.append(_pinned_row("S3", "one 40 400-point PLY cloud (0.5 % noise, 1 % stray, "
+                               f"normals) -> measured grain ({rep.surface})", wall, cpu, load))
+        if only_s3:
+            return out
+        wall, cpu, load, rep = _pinned(measured(concave_path))
+        assert rep.surface == "implicit", rep
+        out.append(_pinned_row("S4", "one 40 000-point PLY cloud of a concave stone (stone_054, "
+                               "0.5 % noise, normals) -> measured grain (implicit surface)", wall,
+                               cpu, load))
+        wall, cpu, load, rep = _pinned(measured(vertex_path))
+        assert rep.surface == "implicit", rep
+        out.append(_pinned_row("S5", "the 27 000-point vertex set of stone_054 refined unevenly "
+                               "(no normals; the star mesh tried, then the implicit surface) -> "
+                               "measured grain", wall, cpu, load))
         t = []
-        for _ in range(0 if only_s3 else 5):
+        one = measured(paths[0])
+        one()  # warm-up: imports, the direction spheres
+        for _ in range(5):
             t0 = time.perf_counter()
             one()
             t.append(time.perf_counter() - t0)
-        t40, tc, cpu40 = [], [], []
-        cores = os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else None
-        if cores:  # S3 on one core (as `taskset -c N`): the process cannot use a second one
-            os.sched_setaffinity(0, {min(cores)})
-        load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-        try:
-            big()
-            for _ in range(5):
-                t0, c0 = time.perf_counter(), time.process_time()
-                big()
-                t40.append(time.perf_counter() - t0)
-                cpu40.append(time.process_time() - c0)
-        finally:
-            if cores:
-                os.sched_setaffinity(0, cores)
-        if only_s3:
-            return [_s3_row(t40, cpu40, load)]
-        for _ in range(3):
-            t0 = time.perf_counter()
-            mesh, rep = load_scan(concave_path, unit="cm")
-            descriptors([mesh])
-            tc.append(time.perf_counter() - t0)
-        assert rep.surface == "implicit"
-    mc = statistics.median(tc)
-    out.append(_s3_row(t40, cpu40, load))
-    out.append(f"| S4 | one 40 000-point cloud of a concave stone (stone_054, implicit surface) "
-               f"-> measured grain, 1 core | {mc:.2f} s (runs {', '.join(f'{x:.2f}' for x in tc)}) "
-               "| | |")
     med = statistics.median(t)
     out.append(f"| S1 | one 30 300-point PLY cloud (0.5 % noise, 1 % stray, normals) -> measured "
-               f"grain, 1 core | {med:.2f} s (runs {', '.join(f'{x:.2f}' for x in t)}) | < 2 s | "
-               f"{'met' if med < 2 else 'NOT met'} |")
+               f"grain, BLAS on 1 thread | {med:.2f} s wall (runs "
+               f"{', '.join(f'{x:.2f}' for x in t)}) | < 2 s | {'met' if med < 2 else 'NOT met'} |")
     for jobs in (1, 2):
         t0 = time.perf_counter()
         res = load_grains(paths, unit="cm", jobs=jobs)

@@ -131,3 +131,51 @@ def test_the_pit_of_stone_106_is_reconstructed():
     err = {k: abs(a[k][0] / b[k][0] - 1) for k in TARGETS}
     assert all(err[k] <= TARGETS[k] for k in TARGETS), err
     assert err["sphericity"] < 0.02, err
+
+
+def _noisy_sphere(n=3000, seed=0):
+    from scipy.spatial import cKDTree
+
+    rng = np.random.default_rng(seed)
+    p = rng.normal(size=(n, 3))
+    p /= np.linalg.norm(p, axis=1, keepdims=True)
+    p += 0.003 * rng.normal(size=p.shape)
+    return p, cKDTree(p).query(p, k=17)[1]
+
+
+def test_compiled_neighbourhood_planes_agree_with_numpy_eigh():
+    from grainshape.io._planes import _compiled as planes_compiled
+    from grainshape.io._planes import neighbourhood_planes
+
+    if planes_compiled() is None:
+        pytest.skip("numba not installed (or GRAINSHAPE_NO_NUMBA set)")
+    p, nb = _noisy_sphere()
+    c1, n1 = neighbourhood_planes(p, nb)
+    c2, n2 = neighbourhood_planes(p, nb, compiled=False)
+    np.testing.assert_allclose(c1, c2, atol=1e-14)
+    np.testing.assert_allclose(np.abs(np.einsum("ij,ij->i", n1, n2)), 1.0, atol=1e-10)
+    # the plane of points of a sphere is nearly normal to the radius
+    assert np.median(np.abs(np.einsum("ij,ij->i", n1, c1 / np.linalg.norm(c1, axis=1)[:, None]))) > 0.99
+    # degenerate neighbourhoods: collinear and coincident points give a unit vector
+    line = np.c_[np.linspace(0, 1, 17), np.zeros((17, 2))]
+    for q in (line, np.zeros((17, 3))):
+        _, n = neighbourhood_planes(q, np.arange(17)[None])
+        assert np.linalg.norm(n) == pytest.approx(1.0)
+    assert abs(neighbourhood_planes(line, np.arange(17)[None])[1][0, 0]) < 1e-12
+
+
+def test_compiled_quadrics_agree_and_give_the_curvature_of_a_sphere():
+    from grainshape.io._imls import _compiled_quadrics, quadric_fits
+    from grainshape.io._implicit import _frames
+
+    p, nb = _noisy_sphere(seed=1)
+    nrm = p / np.linalg.norm(p, axis=1, keepdims=True)
+    fr = _frames(nrm)
+    c2, r2 = quadric_fits(p, nrm, fr, nb[:, 1:13], 1e-3, compiled=False)
+    # z = -t^2 / (2 R) on the unit sphere: c0 = c2 = -1/2, c1 = 0 (medians: noisy points)
+    np.testing.assert_allclose(np.median(c2, axis=0), [-0.5, 0.0, -0.5], atol=0.08)
+    if _compiled_quadrics() is None:
+        pytest.skip("numba not installed (or GRAINSHAPE_NO_NUMBA set)")
+    c1, r1 = quadric_fits(p, nrm, fr, nb[:, 1:13], 1e-3)
+    np.testing.assert_allclose(c1, c2, rtol=1e-9, atol=1e-9 * np.abs(c2).max())
+    np.testing.assert_allclose(r1, r2, rtol=1e-12)

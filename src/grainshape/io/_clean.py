@@ -38,6 +38,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._planes import neighbourhood_planes
+
 __all__ = ["CleanedPoints", "clean_points", "estimate_normals", "FloorPlane", "floor_plane"]
 
 _FLOOR_TOL = 0.01
@@ -160,10 +162,7 @@ def estimate_normals(points: np.ndarray, *, k: int = _NORMAL_K) -> np.ndarray:
 
     k = min(k, len(points))
     _, nb = cKDTree(points).query(points, k=k)
-    q = points[nb] - points[nb].mean(axis=1, keepdims=True)
-    cov = np.einsum("nki,nkj->nij", q, q)
-    _, vec = np.linalg.eigh(cov)
-    n = vec[:, :, 0]
+    n = neighbourhood_planes(points, nb)[1]
     out = np.einsum("ij,ij->i", n, points - points.mean(axis=0)) < 0
     n[out] *= -1
     return n
@@ -240,10 +239,8 @@ def _spacing(p):
 def _stray(p, s, nb):
     """Points isolated relative to their neighbours' spacing and off their neighbours' plane; and
     the noise: the robust scale (1.4826 x median) of every point's height above that plane."""
-    q = p[nb]
-    c = q.mean(axis=1)
-    _, vec = np.linalg.eigh(np.einsum("nki,nkj->nij", q - c[:, None], q - c[:, None]))
-    height = np.abs(np.einsum("ni,ni->n", p - c, vec[:, :, 0]))
+    c, normal = neighbourhood_planes(p, nb)
+    height = np.abs(np.einsum("ni,ni->n", p - c, normal))
     ref = np.median(s[nb], axis=1)
     out = (s > _STRAY_FACTOR * ref) & (height > _OFF_PLANE * s)
     return out, 1.4826 * float(np.median(height))

@@ -18,7 +18,7 @@ import os
 
 import numpy as np
 
-__all__ = ["imls_values"]
+__all__ = ["imls_values", "quadric_fits"]
 
 
 def _imls_loops(x, nb, d, pts, nrm, width, fr, c, reach, out):
@@ -50,6 +50,99 @@ def _imls_loops(x, nb, d, pts, nrm, width, fr, c, reach, out):
             num += w * h
             den += w
         out[i] = num / den
+
+
+def _quadric_loops(pts, nrm, fr, nb, ridge, c, reach):
+    """Plain loops of :func:`quadric_fits`, written for numba (``c, reach`` filled in)."""
+    n, k = nb.shape
+    m = np.empty((3, 4))
+    for i in range(n):
+        for r in range(3):
+            for s in range(4):
+                m[r, s] = 0.0
+        rr = 0.0
+        for a in range(k):
+            j = nb[i, a]
+            d0 = pts[j, 0] - pts[i, 0]
+            d1 = pts[j, 1] - pts[i, 1]
+            d2 = pts[j, 2] - pts[i, 2]
+            z = d0 * nrm[i, 0] + d1 * nrm[i, 1] + d2 * nrm[i, 2]
+            t1 = d0 * fr[i, 0, 0] + d1 * fr[i, 0, 1] + d2 * fr[i, 0, 2]
+            t2 = d0 * fr[i, 1, 0] + d1 * fr[i, 1, 1] + d2 * fr[i, 1, 2]
+            tt = t1 * t1 + t2 * t2
+            if tt > rr:
+                rr = tt
+            r0 = t1 * t1
+            r1 = t1 * t2
+            r2 = t2 * t2
+            m[0, 0] += r0 * r0
+            m[0, 1] += r0 * r1
+            m[0, 2] += r0 * r2
+            m[1, 1] += r1 * r1
+            m[1, 2] += r1 * r2
+            m[2, 2] += r2 * r2
+            m[0, 3] += r0 * z
+            m[1, 3] += r1 * z
+            m[2, 3] += r2 * z
+        m[1, 0] = m[0, 1]
+        m[2, 0] = m[0, 2]
+        m[2, 1] = m[1, 2]
+        lam = ridge * (m[0, 0] + m[1, 1] + m[2, 2]) / 3.0 + 1e-300
+        for r in range(3):
+            m[r, r] += lam
+        for col in range(3):  # Gaussian elimination (symmetric positive definite: no pivots)
+            piv = m[col, col]
+            for r in range(col + 1, 3):
+                f = m[r, col] / piv
+                for s in range(col, 4):
+                    m[r, s] -= f * m[col, s]
+        for r in range(2, -1, -1):
+            x = m[r, 3]
+            for s in range(r + 1, 3):
+                x -= m[r, s] * c[i, s]
+            c[i, r] = x / m[r, r]
+        reach[i] = np.sqrt(rr)
+
+
+@functools.lru_cache(maxsize=1)
+def _compiled_quadrics():
+    """:func:`_quadric_loops` compiled by numba, or None (as :func:`_compiled`)."""
+    if os.environ.get("GRAINSHAPE_NO_NUMBA", "0") not in ("", "0"):
+        return None
+    try:
+        import numba
+    except ImportError:
+        return None
+    try:
+        return numba.njit(nogil=True, boundscheck=False, cache=True)(_quadric_loops)
+    except RuntimeError:
+        return numba.njit(nogil=True, boundscheck=False)(_quadric_loops)
+
+
+def quadric_fits(pts, nrm, fr, nb, ridge, *, compiled: bool = True):
+    """``(c (N, 3), reach (N,))``: the least-squares quadric ``q(t) = c0 t1^2 + c1 t1 t2 +
+    c2 t2^2`` of the heights of each point's neighbours ``nb (N, k)`` above its tangent plane
+    (normal ``nrm``, tangents ``fr (N, 2, 3)``), with a ridge of ``ridge`` times the mean
+    diagonal of the normal matrix, and the largest tangential offset of those neighbours."""
+    pts = np.ascontiguousarray(pts, dtype=np.float64)
+    nrm = np.ascontiguousarray(nrm, dtype=np.float64)
+    fr = np.ascontiguousarray(fr, dtype=np.float64)
+    nb = np.ascontiguousarray(nb, dtype=np.int64)
+    loops = _compiled_quadrics() if compiled else None
+    if loops is None:
+        d = pts[nb] - pts[:, None, :]
+        z = np.einsum("nkj,nj->nk", d, nrm)
+        t = np.einsum("nkj,naj->nka", d, fr)
+        a = np.stack([t[..., 0] ** 2, t[..., 0] * t[..., 1], t[..., 1] ** 2], axis=-1)
+        ata = np.einsum("nki,nkj->nij", a, a)
+        scale = np.einsum("nii->n", ata) / 3.0
+        ata += (ridge * scale + 1e-300)[:, None, None] * np.eye(3)
+        c = np.linalg.solve(ata, np.einsum("nki,nk->ni", a, z)[..., None])[..., 0]
+        return c, np.sqrt((t ** 2).sum(axis=2).max(axis=1))
+    c = np.empty((len(pts), 3))
+    reach = np.empty(len(pts))
+    loops(pts, nrm, fr, nb, float(ridge), c, reach)
+    return c, reach
 
 
 @functools.lru_cache(maxsize=1)

@@ -40,6 +40,7 @@ import numpy as np
 
 from ..errors import MeshQualityError
 from ._orient import orient_normals, orientation_tree, subtree_flips
+from ._planes import neighbourhood_planes
 
 __all__ = ["ImplicitSurface", "implicit_surface", "orient_normals"]
 
@@ -108,10 +109,8 @@ def surface_points(points: np.ndarray, seeds: np.ndarray | None = None, *, k: in
 
 def _plane_height(x, points, nb):
     """Distance of each ``x`` to the principal-component plane of its neighbours ``nb[:, 1:]``."""
-    q = points[nb[:, 1:]]
-    c = q.mean(axis=1)
-    _, vec = np.linalg.eigh(np.einsum("nki,nkj->nij", q - c[:, None], q - c[:, None]))
-    return np.abs(np.einsum("ni,ni->n", x - c, vec[:, :, 0]))
+    c, normal = neighbourhood_planes(points, nb[:, 1:])
+    return np.abs(np.einsum("ni,ni->n", x - c, normal))
 
 
 def on_surface(points: np.ndarray, which: np.ndarray, seeds: np.ndarray, *,
@@ -179,16 +178,10 @@ def point_quadrics(pts, nrm, nb):
     ``q(t) = c0 t1^2 + c1 t1 t2 + c2 t2^2`` of its tangential offset ``t``, with a small ridge
     (``_RIDGE`` of the mean squared offset) so that collinear neighbours give a flat quadric.
     """
+    from ._imls import quadric_fits
+
     fr = _frames(nrm)
-    d = pts[nb[:, 1:]] - pts[:, None, :]
-    z = np.einsum("nkj,nj->nk", d, nrm)
-    t = np.einsum("nkj,naj->nka", d, fr)
-    a = np.stack([t[..., 0] ** 2, t[..., 0] * t[..., 1], t[..., 1] ** 2], axis=-1)
-    ata = np.einsum("nki,nkj->nij", a, a)
-    scale = np.einsum("nii->n", ata) / 3.0
-    ata += (_RIDGE * scale + 1e-300)[:, None, None] * np.eye(3)
-    c = np.linalg.solve(ata, np.einsum("nki,nk->ni", a, z)[..., None])[..., 0]
-    reach = np.sqrt((t ** 2).sum(axis=2).max(axis=1))
+    c, reach = quadric_fits(pts, nrm, fr, nb[:, 1:], _RIDGE)
     return fr, c, reach
 
 
@@ -375,8 +368,7 @@ def implicit_surface(points, normals, spacing, *, noise: float = 0.0, where: str
     # normals would mislead the propagation), the direction from the file's when it has them
     tree = cKDTree(pts)
     _, nb = tree.query(pts, k=min(17, len(pts)))
-    q = pts[nb] - pts[nb].mean(axis=1, keepdims=True)
-    pca = np.linalg.eigh(np.einsum("nki,nkj->nij", q, q))[1][:, :, 0]
+    pca = neighbourhood_planes(pts, nb)[1]
     pca, flipped, otree = orientation_tree(pts, pca, neighbours=nb)
     if normals is None:
         nrm = pca
