@@ -201,9 +201,11 @@ def _pinned_row(row, work, wall, cpu, load, target=2.0) -> str:
     mw, mcpu = statistics.median(wall), statistics.median(cpu)
     if mw <= target:
         verdict = "met"
+    elif mcpu > target:
+        verdict = f"NOT met (cpu {mcpu:.2f} s > {target:g} s)"
     else:
-        verdict = (f"{'met in cpu time' if mcpu <= target else 'NOT met'}; wall {mw / mcpu:.1f} "
-                   f"x cpu: the core is shared (load {load:.1f} on {os.cpu_count()} cores)")
+        verdict = (f"met in cpu time; wall {mw / mcpu:.1f} x cpu: the core is shared (load "
+                   f"{load:.1f} on {os.cpu_count()} cores)")
     return (f"| {row} | {work}, pinned to 1 core | wall {mw:.2f} s (runs "
             f"{', '.join(f'{x:.2f}' for x in wall)}); cpu {mcpu:.2f} s (runs "
             f"{', '.join(f'{x:.2f}' for x in cpu)}) | <= {target:g} s | {verdict} |")
