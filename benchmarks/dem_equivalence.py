@@ -41,13 +41,16 @@ SETS = ("real", "default", "paper", "spheres", "ellipsoids")
 GRADING = "sieve_mm,passing_percent\n31.5,0\n40,30\n50,70\n63,100\n"
 #: (test, engine) pairs of the study, in the order they run on each specimen. The repose test
 #: also measures the porosity and coordination of the column it deposits in the cylinder.
-#: LMGC90 at 300 grains takes hours per run on this machine (docs/dem.md section 11): add
-#: ``--runs repose:liggghts,settle:lmgc90,shear:lmgc90`` to include it.
-RUNS = (("repose", "liggghts"),)
-#: The measures of the table per test.
+#: The shear test (direct shear at 10 and 30 kPa) runs in LIGGGHTS; LMGC90 at 300 grains takes
+#: hours per run on this machine (docs/dem.md section 11): add
+#: ``--runs repose:liggghts,shear:liggghts,settle:lmgc90,shear:lmgc90`` to include it.
+RUNS = (("repose", "liggghts"), ("shear", "liggghts"))
+#: The measures of the table per test (shear: the means over the normal stresses, and the
+#: peak at each).
 MEASURES = {"settle": ("porosity", "coordination"),
             "repose": ("angle_of_repose", "porosity", "coordination"),
-            "shear": ("peak_friction_angle", "residual_friction_angle")}
+            "shear": ("peak_friction_angle", "residual_friction_angle", "dilatancy_angle",
+                      "peak_friction_angle_10kPa", "peak_friction_angle_30kPa")}
 
 
 def ellipsoids(stones):

@@ -55,9 +55,16 @@ def test_shear_measures_of_a_known_curve():
     ratio = np.where(u < 0.01, 0.9 * u / 0.01, 0.9 - 0.3 * np.minimum((u - 0.01) / 0.01, 1))
     h = 0.1 + np.where(u < 0.01, -0.05 * u, -0.0005 + 0.2 * (np.minimum(u, 0.02) - 0.01))
     m = shear_measures(u, ratio * 2e4, h, 2e4)
-    assert m["peak_friction_angle"] == pytest.approx(math.degrees(math.atan(0.9)), abs=0.05)
+    # the peak is that of the running mean over 7 points: a sharp apex loses 0.011 of its 0.9
+    assert m["peak_friction_angle"] == pytest.approx(math.degrees(math.atan(0.9)), abs=0.5)
+    assert m["peak_friction_angle"] < math.degrees(math.atan(0.9))
     assert m["residual_friction_angle"] == pytest.approx(math.degrees(math.atan(0.6)), abs=0.05)
     assert m["dilatancy_angle"] == pytest.approx(math.degrees(math.atan(0.2)), abs=0.2)
+    # one record point 50 % high (a servo lid's glitch) is no peak; sigma may be one per point
+    spiked = ratio.copy()
+    spiked[200] = 1.4
+    m2 = shear_measures(u, spiked * 2e4, h, np.full(len(u), 2e4))
+    assert m2["peak_friction_angle"] == pytest.approx(m["peak_friction_angle"], abs=0.01)
 
 
 def test_mechanics_error_names_everything_and_pickles():

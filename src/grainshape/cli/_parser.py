@@ -291,6 +291,7 @@ _TEXTS = {
         examples="""
             grainshape specimen study --grading ballast.csv --mass 40 --density 2700 --format none --output spec
             grainshape mechanics spec --test repose --engine liggghts --seed 1 --output repose
+            grainshape mechanics spec --test shear --engine liggghts --output shear
             grainshape mechanics spec --test settle --engine lmgc90 --output settle --param friction=0.5
         """,
     ),
@@ -412,7 +413,8 @@ def _mechanics_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--test", choices=("settle", "repose", "shear"), required=True,
                    help="the mechanical test")
     p.add_argument("--engine", choices=("lmgc90", "liggghts"), required=True,
-                   help="the DEM engine (LMGC90: settle and shear; LIGGGHTS: settle and repose)")
+                   help="the DEM engine (LMGC90: settle and shear; LIGGGHTS: settle, repose and "
+                        "shear)")
     _opt(p, p, "--seed", type=int, metavar="S", value=0,
          help="the engine's random numbers (insertion, contact order)")
     p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",

@@ -34,7 +34,7 @@ from .._files import atomic_write
 from ..export._liggghts import DUMP_FORMAT, deck_insertion, deck_preamble, wall_law
 from ._setup import MechanicsError
 
-__all__ = ["run_liggghts"]
+__all__ = ["run_liggghts", "run_deck", "liggghts_exe", "rayleigh_dt"]
 
 _CHUNK_TIME = 0.05         # s between two checks of the stopping rule
 _MAX_TIME = 8.0            # s of simulated time at most per stage
@@ -173,10 +173,7 @@ def _script(test, grains, params, n, reach, r_min, seeds, r_max) -> tuple[str, d
     w = float(p["box_width"])
     vol = float(np.sum(grains.mass_kg)) / grains.density
     law = wall_law(True)
-    shear_mod = p["young"] / (2 * (1 + p["poisson"]))
-    rayleigh = math.pi * r_min * math.sqrt(grains.density / shear_mod) / (
-        0.1631 * p["poisson"] + 0.8766)
-    dt = float(f"{p['dt_fraction'] * rayleigh:.3g}")
+    dt = rayleigh_dt(params, grains, r_min)
     chunk = max(1, int(round(_CHUNK_TIME / dt)))
     eps = 0.01 * reach
     # the insertion region: bounding spheres at a volume fraction of 0.3, above the floor
@@ -263,26 +260,19 @@ def _clumps(grains, error: float):
     return _CLUMPS[key]
 
 
-def run_liggghts(test: str, grains, params: dict, folder: Path, *, seed: int,
-                 timeout: float = 3600.0) -> dict:
-    """Run the settle or repose test of ``grains`` in LIGGGHTS in ``folder`` (created); return
-    the end states for the measures (see the module documentation)."""
-    from ..export._liggghts import _read_dump, liggghts_primes
-
+def liggghts_exe(test: str, grains) -> str:
+    """The ``liggghts`` program, or a MechanicsError naming the test and the specimen."""
     exe = shutil.which("liggghts")
     if exe is None:
         raise MechanicsError("liggghts", test, grains.folder,
                              "the `liggghts` program is not on PATH (Debian package liggghts)")
-    folder.mkdir(parents=True, exist_ok=True)
-    cs = _clumps(grains, float(params["clump_error"].value))
-    local, reach, r_min = _write_templates(cs, folder)
-    # distinct from the templates' seeds (the primes from 15485863 on), one pair per seed
-    primes = liggghts_primes(2, start=32452843 + 1000 * (int(seed) % 100000))
-    r_max = max(float(s[:, 3].max()) for s in local)
-    text, info = _script(test, grains, params, grains.n, reach, r_min, primes, r_max)
-    if test == "repose":
-        _cylinder_stl(folder / "cylinder.stl", info["column_radius"], info["column_radius"],
-                      info["cylinder_height"])
+    return exe
+
+
+def run_deck(exe: str, folder: Path, text: str, test: str, grains, timeout: float) -> str:
+    """Write ``text`` as ``folder/in.mechanics``, run LIGGGHTS on it there (``log.liggghts``,
+    ``screen.txt``) and return the screen output; an ERROR line, a non-zero exit or the
+    timeout is a MechanicsError."""
     with atomic_write(folder / "in.mechanics") as handle:
         handle.write(text)
     try:
@@ -299,6 +289,36 @@ def run_liggghts(test: str, grains, params: dict, folder: Path, *, seed: int,
         raise MechanicsError("liggghts", test, grains.folder,
                              f"LIGGGHTS stopped (exit code {run.returncode}): "
                              f"{error or log.strip()[-500:]}")
+    return log
+
+
+def rayleigh_dt(params: dict, grains, r_min: float) -> float:
+    """The time step: ``dt_fraction`` of the Rayleigh time of the smallest sphere (3 digits)."""
+    p = {k: v.value for k, v in params.items()}
+    shear_mod = p["young"] / (2 * (1 + p["poisson"]))
+    rayleigh = math.pi * r_min * math.sqrt(grains.density / shear_mod) / (
+        0.1631 * p["poisson"] + 0.8766)
+    return float(f"{p['dt_fraction'] * rayleigh:.3g}")
+
+
+def run_liggghts(test: str, grains, params: dict, folder: Path, *, seed: int,
+                 timeout: float = 3600.0) -> dict:
+    """Run the settle or repose test of ``grains`` in LIGGGHTS in ``folder`` (created); return
+    the end states for the measures (see the module documentation)."""
+    from ..export._liggghts import _read_dump, liggghts_primes
+
+    exe = liggghts_exe(test, grains)
+    folder.mkdir(parents=True, exist_ok=True)
+    cs = _clumps(grains, float(params["clump_error"].value))
+    local, reach, r_min = _write_templates(cs, folder)
+    # distinct from the templates' seeds (the primes from 15485863 on), one pair per seed
+    primes = liggghts_primes(2, start=32452843 + 1000 * (int(seed) % 100000))
+    r_max = max(float(s[:, 3].max()) for s in local)
+    text, info = _script(test, grains, params, grains.n, reach, r_min, primes, r_max)
+    if test == "repose":
+        _cylinder_stl(folder / "cylinder.stl", info["column_radius"], info["column_radius"],
+                      info["cylinder_height"])
+    log = run_deck(exe, folder, text, test, grains, timeout)
     if "GRAINSHAPE NOT AT REST" in log:
         stage = "repose" if "(repose)" in log else "settle"
         raise MechanicsError("liggghts", test, grains.folder,

@@ -19,8 +19,10 @@
   and 0.85 of the heap's height (the rounded top and the toe left out); when fewer than three
   rings are in that band (a heap spread into a layer or two), over every ring from the highest
   outwards.
-* **Shear** (direct shear at normal stress ``sigma``): ``tau = F_x / A`` on the upper half box
-  against the shear displacement ``u``; peak friction angle ``atan(max tau / sigma)``;
+* **Shear** (direct shear at normal stress ``sigma``, a number or one per point): ``tau = F_x /
+  A`` on the upper half box against the shear displacement ``u``; peak friction angle
+  ``atan(max tau / sigma)``, the maximum of the running mean of ``tau / sigma`` over a 40th
+  of the points (one noisy record point is no peak);
   residual ``atan(mean tau / sigma)`` over the last quarter of ``u``; dilatancy angle
   ``atan(max dh/du)`` of the lid height ``h`` (slopes over windows of a tenth of the run).
 """
@@ -128,8 +130,10 @@ def shear_measures(u, tau, h, sigma):
     (displacement ``u`` m, shear stress ``tau`` Pa, lid height ``h`` m, normal stress ``sigma``
     Pa); see the module documentation."""
     u, tau, h = (np.asarray(x, dtype=np.float64) for x in (u, tau, h))
-    ratio = tau / sigma
-    peak = math.degrees(math.atan(float(np.max(ratio))))
+    ratio = tau / np.asarray(sigma, dtype=np.float64)
+    k = max(1, len(ratio) // 40)
+    smooth = np.convolve(ratio, np.ones(k) / k, mode="valid")      # running mean
+    peak = math.degrees(math.atan(float(np.max(smooth))))
     last = u >= u.min() + 0.75 * (u.max() - u.min())
     residual = math.degrees(math.atan(float(np.mean(ratio[last]))))
     w = max(2, len(u) // 10)
@@ -137,4 +141,4 @@ def shear_measures(u, tau, h, sigma):
               if u[i + w] > u[i]]
     dil = math.degrees(math.atan(max(slopes))) if slopes else float("nan")
     return {"peak_friction_angle": peak, "residual_friction_angle": residual,
-            "dilatancy_angle": dil, "peak_stress_ratio": float(np.max(ratio))}
+            "dilatancy_angle": dil, "peak_stress_ratio": float(np.max(smooth))}

@@ -93,17 +93,23 @@ def _measure(test, engine, grains, params, state, seed) -> list:
         add("angle_of_repose", angle, "deg")
         add("heap_height", float(np.max(rings[:, 1])), "m")
     if test == "shear":
-        peaks, res = [], []
+        peaks, res, dil = [], [], []
         for curve in state["curves"]:
-            m = shear_measures(curve["u"], curve["tau"], curve["h"], curve["sigma"])
+            m = shear_measures(curve["u"], curve["tau"], curve["h"],
+                               curve.get("sigma_n", curve["sigma"]))
             kpa = f"{curve['sigma'] / 1e3:g}kPa"
             add(f"peak_friction_angle_{kpa}", m["peak_friction_angle"], "deg")
             add(f"residual_friction_angle_{kpa}", m["residual_friction_angle"], "deg")
             add(f"dilatancy_angle_{kpa}", m["dilatancy_angle"], "deg")
+            if "sigma_n" in curve:       # LIGGGHTS: the servo lid and the shear plane's load
+                add(f"normal_stress_on_plane_{kpa}", float(np.mean(curve["sigma_n"])), "Pa")
+                add(f"lid_force_error_{kpa}", curve["lid_force_error"], "-")
             peaks.append(m["peak_friction_angle"])
             res.append(m["residual_friction_angle"])
+            dil.append(m["dilatancy_angle"])
         add("peak_friction_angle", float(np.mean(peaks)), "deg")
         add("residual_friction_angle", float(np.mean(res)), "deg")
+        add("dilatancy_angle", float(np.mean(dil)), "deg")
     return rows
 
 
@@ -166,8 +172,8 @@ def _figure(test, engine, state, rows, path, title):
         ax2 = ax.twinx()
         for i, c in enumerate(state["curves"]):
             u = np.asarray(c["u"]) * 1e3
-            ax.plot(u, np.asarray(c["tau"]) / c["sigma"], color=f"C{i}",
-                    label=f"tau/sigma, {c['sigma'] / 1e3:g} kPa")
+            ax.plot(u, np.asarray(c["tau"]) / np.asarray(c.get("sigma_n", c["sigma"])),
+                    color=f"C{i}", label=f"tau/sigma, {c['sigma'] / 1e3:g} kPa")
             ax2.plot(u, (np.asarray(c["h"]) - c["h"][0]) * 1e3, "--", color=f"C{i}")
         ax.set_xlabel("shear displacement (mm)")
         ax.set_ylabel("tau / sigma (-)")
@@ -210,7 +216,12 @@ def run_test(specimen_dir, *, test: str, engine: str, seed: int = 0, output=None
 
     def run(folder: Path) -> MechanicsResult:
         try:
-            if engine == "liggghts":
+            if engine == "liggghts" and test == "shear":
+                from ._liggghts_shear import run_liggghts_shear
+
+                state = run_liggghts_shear(grains, params, folder / "liggghts", seed=seed,
+                                           timeout=timeout)
+            elif engine == "liggghts":
                 from ._liggghts import run_liggghts
 
                 state = run_liggghts(test, grains, params, folder / "liggghts", seed=seed,

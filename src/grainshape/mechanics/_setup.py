@@ -27,7 +27,7 @@ __all__ = ["MechanicsError", "Parameter", "SpecimenGrains", "read_specimen", "TE
 TESTS = ("settle", "repose", "shear")
 ENGINES = ("lmgc90", "liggghts")
 ENGINES_OF = {"settle": ("lmgc90", "liggghts"), "repose": ("liggghts",),
-              "shear": ("lmgc90",)}
+              "shear": ("lmgc90", "liggghts")}
 
 
 class MechanicsError(GrainshapeError):
@@ -65,6 +65,7 @@ class SpecimenGrains:
     density: float               # kg/m^3
     d_max: float                 # largest grain dimension (m): the largest vertex span
     d50: float                   # median equivalent diameter by mass (m)
+    sieve_max: float = 0.0       # the largest sieve size of the grains (m; 0: not given)
     notes: list = field(default_factory=list)
 
     @property
@@ -91,6 +92,7 @@ def read_specimen(folder, *, engine: str = "", test: str = "") -> SpecimenGrains
         with open(props, newline="", encoding="utf-8") as handle:
             rows = list(csv.DictReader(handle))
         mass = np.array([float(r["mass"]) for r in rows])
+        sieve = [float(r["sieve_size"]) for r in rows if r.get("sieve_size")]   # mm
         unit = {r["unit"] for r in rows}
     except (OSError, KeyError, ValueError, csv.Error) as exc:
         raise MechanicsError(engine, test, folder, f"properties.csv has no readable mass and "
@@ -124,8 +126,9 @@ def read_specimen(folder, *, engine: str = "", test: str = "") -> SpecimenGrains
     o = np.argsort(d_eq)
     cum = np.cumsum(m_sorted[o]) / m_sorted.sum()
     d50 = float(d_eq[o][np.searchsorted(cum, 0.5)])
+    sieve_max = 1e-3 * max(sieve) if sieve and np.all(np.isfinite(sieve)) else 0.0
     return SpecimenGrains(folder=folder, meshes=meshes, names=names, mass_kg=m_sorted,
-                          density=density, d_max=span, d50=d50)
+                          density=density, d_max=span, d50=d50, sieve_max=sieve_max)
 
 
 def default_parameters(test: str, engine: str, grains: SpecimenGrains) -> dict:
@@ -165,12 +168,41 @@ def default_parameters(test: str, engine: str, grains: SpecimenGrains) -> dict:
             Parameter("normal_stress", (10e3, 30e3), "Pa", "two normal stresses, as ballast "
                       "under a sleeper at low confinement (10-30 kPa) in large direct shear "
                       "boxes"),
-            Parameter("shear_box", 5.0 * d, "m", "width and length 5 d_max (the least width for "
-                      "a direct shear box of grains of size d_max)"),
+            Parameter("shear_box", 5.0 * (grains.sieve_max or d), "m",
+                      "width and length 5 times the largest sieve size of the grains "
+                      "(properties.csv sieve_size; the size standards grade ballast by, e.g. "
+                      "0.315 m for 31.5/63 ballast, the 300 mm boxes of ballast direct shear "
+                      "tests); 5 times the longest grain dimension d_max instead would leave "
+                      "300 grains a bed under two grains high" if grains.sieve_max else
+                      "width and length 5 d_max (properties.csv has no sieve_size)"),
             Parameter("shear_displacement", 0.15, "-", "final shear displacement over the box "
                       "length: past the peak, into the residual state"),
             Parameter("shear_speed", 0.05, "m/s", "quasi-static: a grain moves 1/20 of its "
                       "size in the time it takes to fall its size under gravity"),
+        ]
+    if engine == "liggghts" and test == "shear":
+        p += [
+            Parameter("shear_gap", 0.2 * grains.d50, "m", "the opening between the lower and "
+                      "the upper half box, 0.2 d50: no grain passes it (the smallest sieve "
+                      "size is 0.63 d50), and a grain straddling the shear plane at a wall is "
+                      "not pinched on the upper wall's edge"),
+            Parameter("upper_wall_friction", 0.0, "-", "the upper half box's walls (and the "
+                      "collar) are smooth: friction there would carry part of the lid's load "
+                      "past the shear plane as the upper half dilates (measured: up to twice "
+                      "the lid's force with 0.3), so the normal stress on the plane would not "
+                      "be the lid's"),
+            Parameter("lid_friction", 0.6, "-", "the lid is as rough as the grains (the "
+                      "toothed top platen of a shear box): the upper half's grains do not "
+                      "slide under it"),
+            Parameter("servo_vel_max", 0.5, "m/s", "the servo lid's largest speed (LIGGGHTS "
+                      "requires it under skin / (2 dt), here about 30 m/s): 10 times the "
+                      "shear speed, so that the lid follows the bed's dilation"),
+            Parameter("servo_kp", 1.0, "-", "the servo's proportional gain: the lid moves at "
+                      "servo_vel_max kp (F - F_target) / F_target, so a 10 % force error "
+                      "moves it at 0.05 m/s, over the dilation rate of a shear at 0.05 m/s "
+                      "(dh/du up to 0.3); higher gains make it ring on stiff contacts"),
+            Parameter("servo_tolerance", 0.05, "-", "the lid's force is within this fraction "
+                      "of sigma L^2 at a check (every 0.05 s) before the shear starts"),
         ]
     if engine == "liggghts" and test == "repose":
         p.append(Parameter("lift_speed", 0.1, "m/s", "the cylinder rises slowly against a "
@@ -250,7 +282,11 @@ _RANGES = (("friction", 0.0, np.inf, True), ("wall_friction", 0.0, np.inf, True)
            ("restitution", 0.0, 1.0, True), ("dt_fraction", 0.0, 1.0, False),
            ("clump_error", 0.0, 0.99, False), ("ke_stop", 0.0, np.inf, False),
            ("inset", 0.0, np.inf, True), ("max_vertices", 4, 10_000, True),
-           ("theta", 0.5, 1.0, True), ("lift_speed", 0.0, np.inf, False))
+           ("theta", 0.5, 1.0, True), ("lift_speed", 0.0, np.inf, False),
+           ("shear_speed", 0.0, np.inf, False), ("shear_displacement", 0.0, 0.5, False),
+           ("servo_vel_max", 0.0, np.inf, False), ("servo_kp", 0.0, np.inf, False),
+           ("servo_tolerance", 0.0, 1.0, False), ("shear_gap", 0.0, np.inf, True),
+           ("upper_wall_friction", 0.0, np.inf, True), ("lid_friction", 0.0, np.inf, True))
 
 
 #: Why an engine does not run a test.
@@ -259,9 +295,4 @@ _NOT_IN = {
         "not built yet in LMGC90: the binding can drive walls (Solver.apply_velocity takes a "
         "velocity or a time function per body, so a box can be lifted), but the lifted-box "
         "run is not written; the repose test runs in LIGGGHTS"),
-    ("liggghts", "shear"): (
-        "not run in LIGGGHTS: a direct shear test needs a lid held at a constant normal "
-        "stress, and this LIGGGHTS 3.8.0 build has no stress-controlled wall "
-        "(mesh/surface/stress/servo is not in `liggghts -h`); the shear test runs in LMGC90, "
-        "whose binding imposes a force on the lid (Solver.apply_force)"),
 }
