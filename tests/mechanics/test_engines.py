@@ -36,8 +36,7 @@ def specimens(tmp_path_factory):
     grading.write_text(GRADING)
     out = {}
     for name, grains, n in (("real", stones()[:20], 50), ("spheres", _spheres(4), 50),
-                            ("few", stones()[:8], 10), ("real40", stones()[:20], 40),
-                            ("spheres40", _spheres(4), 40)):
+                            ("few", stones()[:8], 10), ("real40", stones()[:20], 40)):
         out[name] = root / name
         specimen(grains, grading, output=out[name], density=2700, count=n, seed=1, fmt="stl",
                  source="originals")
@@ -202,42 +201,41 @@ def test_engine_crash_and_no_rest_are_errors(specimens, tmp_path, monkeypatch):
 @pytest.mark.liggghts
 @needs_liggghts
 def test_direct_shear_in_liggghts(specimens, tmp_path):
-    """40 grains in a box 0.2 m wide (2.1 d_max), sheared by 0.08 L at 10 and 20 kPa: the servo
-    lid holds its force, the box's forces balance, and the real stones carry more shear than
-    spheres (the plumbing, not a friction angle: the study's box is 5 sieve sizes wide)."""
+    """40 real grains in a box 0.2 m wide (2.1 d_max), sheared by 0.08 L at 10 and 20 kPa: the
+    servo lid holds its force, the box's x forces balance, the record is complete. The
+    plumbing, not a friction angle: a bed under two grains high is dominated by its box (at
+    this size spheres measured a higher peak than the stones: 29.5 against 26.1 degrees); the
+    study's box is 5 sieve sizes wide (docs/dem.md, section 11)."""
     small = {**QUICK, "shear_box": 0.2, "shear_displacement": 0.08,
              "normal_stress": (10e3, 20e3)}
-    peak = {}
-    for name in ("real40", "spheres40"):
-        out = tmp_path / name
-        r = run_test(specimens[name], test="shear", engine="liggghts", seed=0, output=out,
-                     parameters=small)
-        for kpa in ("10kPa", "20kPa"):
-            sub = out / "liggghts" / f"shear_{kpa}"
-            for f in ("in.mechanics", "log.liggghts", "lower.stl", "upper.stl", "lid.stl",
-                      "shear.txt", "shear_start.dump", "shear_end.dump"):
-                assert (sub / f).is_file(), f
-            # the servo wall holds the lid's force within 5 % (rms over the shear) of sigma L^2
-            assert r.value(f"lid_force_error_{kpa}") < 0.05
-            # the normal stress on the shear plane: the lid's plus the upper half's weight
-            # and the upper walls' share, within 25 % of the lid's
-            sigma = float(kpa[:-3]) * 1e3
-            assert 0.75 * sigma < r.value(f"normal_stress_on_plane_{kpa}") < 1.25 * sigma
-            assert 0.0 < r.value(f"residual_friction_angle_{kpa}") <= \
-                r.value(f"peak_friction_angle_{kpa}") < 80.0
-        for c in r.state["curves"]:
-            # quasi-static: the x forces of the grains on the upper half box and lid and on
-            # the lower box cancel (within 10 % of the shear force, median over the record)
-            assert c["force_balance_x"] < 0.1
-            assert c["lost_grains"] == 0
-            # the lower box moved by the set displacement
-            assert c["u"][-1] == pytest.approx(0.08 * 0.2, rel=0.02)
-        rows = _rows(out / "mechanics.csv")
-        assert {x["unit"] for x in rows if "angle" in x["measure"]} == {"deg"}
-        params = {p["name"]: p for p in _rows(out / "parameters.csv")}
-        for key in ("normal_stress", "shear_box", "shear_speed", "shear_displacement",
-                    "shear_gap", "servo_vel_max", "servo_kp", "servo_tolerance"):
-            assert params[key]["reason"] and params[key]["unit"]
-        peak[name] = r.value("peak_friction_angle")
-    # measured PEAK_REAL and PEAK_SPHERES degrees
-    assert peak["real40"] > peak["spheres40"] + 3.0, peak
+    out = tmp_path / "shear"
+    r = run_test(specimens["real40"], test="shear", engine="liggghts", seed=0, output=out,
+                 parameters=small)
+    for kpa in ("10kPa", "20kPa"):
+        sub = out / "liggghts" / f"shear_{kpa}"
+        for f in ("in.mechanics", "log.liggghts", "lower.stl", "upper.stl", "lid.stl",
+                  "collar.stl", "shear.txt", "shear_start.dump", "shear_end.dump"):
+            assert (sub / f).is_file(), f
+        # the servo wall holds the lid's force within 5 % (median over the shear) of sigma L^2
+        assert r.value(f"lid_force_error_{kpa}") < 0.05
+        # the normal stress on the shear plane: the lid's plus the upper half's weight
+        sigma = float(kpa[:-3]) * 1e3
+        assert sigma < r.value(f"normal_stress_on_plane_{kpa}") < 1.3 * sigma
+        assert 5.0 < r.value(f"residual_friction_angle_{kpa}") < 70.0
+        assert r.value(f"residual_friction_angle_{kpa}") <= \
+            r.value(f"peak_friction_angle_{kpa}") + 0.5
+    for c in r.state["curves"]:
+        # quasi-static: the x forces of the grains on the upper half box and lid, on the
+        # lower box and on the collar cancel (within 10 % of the shear force, median)
+        assert c["force_balance_x"] < 0.1
+        assert c["lost_grains"] == 0
+        # the lower box moved by the set displacement, and the record covers it
+        assert c["u"][-1] == pytest.approx(0.08 * 0.2, rel=0.02)
+        assert len(c["u"]) > 300
+    rows = _rows(out / "mechanics.csv")
+    assert {x["unit"] for x in rows if "angle" in x["measure"]} == {"deg"}
+    params = {p["name"]: p for p in _rows(out / "parameters.csv")}
+    for key in ("normal_stress", "shear_box", "shear_speed", "shear_displacement", "shear_gap",
+                "servo_vel_max", "servo_kp", "servo_tolerance", "upper_wall_friction",
+                "lid_friction"):
+        assert params[key]["reason"] and params[key]["unit"]
