@@ -21,7 +21,9 @@ interrupted study resumes where it stopped::
     nohup nice .venv/bin/python benchmarks/dem_equivalence.py --cache dem_study &
     .venv/bin/python benchmarks/dem_equivalence.py --cache dem_study --table-only
 
-``--quick``: one seed per set, 60 grains, settle and repose in LIGGGHTS only (minutes).
+``--quick``: one seed per set, 60 grains, settle and repose in LIGGGHTS only (minutes; 60
+grains are no shear specimen). ``--runs shear:liggghts``: only the shear runs (the repose runs
+of a cache are kept and shown).
 ``--part K/N``: N processes side by side on one cache, each running its share.
 """
 

@@ -93,3 +93,14 @@ def test_mechanics_refuses_a_cylinder_that_does_not_rise(real_specimen, tmp_path
     err = capsys.readouterr().err
     assert code in (1, 2) and "lift_speed must be > 0" in err and "liggghts repose" in err
     assert "Traceback" not in err and not out.exists()
+
+
+@pytest.mark.parametrize("value", ["[10000, -5]", "[20000]", "20000", "abc", "[0, 1e4]"])
+def test_mechanics_refuses_impossible_normal_stresses(real_specimen, tmp_path, capsys, value):
+    out = tmp_path / "out"
+    code = main(["mechanics", str(real_specimen), "--test", "shear", "--engine", "liggghts",
+                 "--param", f"normal_stress={value}", "--output", str(out)])
+    err = capsys.readouterr().err
+    assert code in (1, 2) and "liggghts shear test of" in err and str(real_specimen) in err
+    assert "two or more positive values in Pa" in err
+    assert "Traceback" not in err and not out.exists()

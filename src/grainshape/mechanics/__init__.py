@@ -9,9 +9,9 @@
   slowly lifted cylinder, fitted on its free surface; also the porosity and coordination of the
   column in the cylinder before the lift), **shear** (direct shear at two normal stresses: peak
   and residual friction angles, dilatancy angle).
-* Engines: LMGC90 (``compas-lmgc90``, rigid convex polyhedra, non-smooth contact dynamics) for
-  all three; LIGGGHTS (multi-sphere clumps, Hertz) for settle and repose (:data:`ENGINES_OF`
-  and the reason for shear).
+* Engines (:data:`ENGINES_OF`): LMGC90 (``compas-lmgc90``, rigid convex polyhedra,
+  non-smooth contact dynamics) for settle and shear; LIGGGHTS (multi-sphere clumps, Hertz) for
+  all three (shear: a servo lid, module ``_liggghts_shear``).
 * :func:`mechanics_summary`: the measures of results (one or many seeds) for the report's
   "Mechanics" section (``grainshape report --mechanics``).
 * :class:`MechanicsError`: a test that cannot run or failed, naming engine, test, specimen.

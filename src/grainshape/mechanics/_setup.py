@@ -258,7 +258,9 @@ def check_parameters(test: str, engine: str, grains: SpecimenGrains, params: dic
                                  f"largest grain ({grains.d_max:.4g} m)")
     if "normal_stress" in params:
         s = params["normal_stress"].value
-        if len(s) < 2 or not all(np.isfinite(x) and x > 0 for x in s):
+        numbers = isinstance(s, (list, tuple)) and all(
+            isinstance(x, (int, float)) and not isinstance(x, bool) for x in s)
+        if not numbers or len(s) < 2 or not all(np.isfinite(x) and x > 0 for x in s):
             raise MechanicsError(engine, test, grains.folder,
                                  f"the normal stresses must be two or more positive values in "
                                  f"Pa, got {s}")
