@@ -1,9 +1,10 @@
 """Direct shear in LIGGGHTS 3.8: a split box, a lid held at a normal stress by LIGGGHTS' servo
-wall, the lower half box moved sideways. One LIGGGHTS run per normal stress
-(``in.shear_<s>kPa`` in the run's ``liggghts/`` folder, beside the clumps' ``templates.in``).
+wall, the lower half box moved sideways. One LIGGGHTS run per normal stress, in the run's
+``liggghts/shear_<s>kPa/`` (``in.mechanics``, the clumps' ``templates.in`` and sphere files,
+the meshes, ``log.liggghts``, ``screen.txt``).
 
 The box, ``L = shear_box`` wide and long (atom types: 1 the grains, 2 the lower box, 3 the upper
-box and the lid):
+walls and the collar, 4 the lid):
 
 * ``lower.stl``: the floor and the four walls of the lower half up to the shear plane
   ``h_split`` (half the expected bed height, ``V / (0.6 L^2) / 2``) and a rim at
@@ -12,33 +13,35 @@ box and the lid):
   out); one mesh moved by ``fix move/mesh ... linear`` during the shear;
 * ``upper.stl``: the four walls of the upper half from ``h_split + shear_gap`` to twice the
   expected bed height (the grains fall from higher, between plane walls at the box's sides
-  that are removed once they are at rest), fixed, with LIGGGHTS' ``stress`` mesh module (the total force of the
-  grains on them); ``collar.stl``: a fixed plate at that height outside its x = L wall,
-  ``u_max`` long, over the part of the lower half that moves out from under the upper half
-  (its force is not counted in the upper half's);
-* ``lid.stl``: a plate ``L - 2 g`` wide (``g`` a quarter of the smallest sphere radius, so
-  that no sphere passes beside it), a ``mesh/surface/stress/servo`` wall: LIGGGHTS moves it
+  that are removed once they are at rest), fixed and smooth (``upper_wall_friction``);
+  ``collar.stl``: a fixed plate at that height outside the upper x = L wall, ``u_max`` long,
+  over the part of the lower half that moves out from under the upper half;
+* ``lid.stl``: a rough plate ``L - 2 g`` wide (``g`` a quarter of the smallest sphere radius,
+  so that no sphere passes beside it), a ``mesh/surface/stress/servo`` wall: LIGGGHTS moves it
   along z so that the grains push it with ``sigma L^2`` (``ctrlPV force``, ``target_val``,
-  ``vel_max``, ``kp``: a proportional controller, velocity ``vel_max kp (F - F_target) /
-  F_target`` at most ``vel_max``). The servo wall may not be moved by another fix, which is
-  why the lower half moves and the upper half and lid stay.
+  ``vel_max``, ``kp``: velocity ``vel_max kp (F - F_target) / F_target``, at most
+  ``vel_max``). A servo wall may not be moved by another fix, which is why the lower half
+  moves. LIGGGHTS takes one ``wall/gran`` fix of mesh walls: the lid's arrival replaces the
+  box's by one of all four meshes. Every mesh has the ``stress`` module (the total force of
+  the grains on it).
 
 Stages: the grains are inserted once at random above the floor inside the box (as the settle
-test), fall and come to rest (``ke_stop``); the lid is created a sphere radius above the highest
-grain and the servo brings it down until its force is within ``servo_tolerance`` of the target
-at a check (a check every 0.05 s, at least two, at most ``_MAX_TIME``); ``shear_start.dump``;
-then the lower half moves in +x at ``shear_speed`` to ``shear_displacement L``, the record
-(``shear_<s>kPa.txt``, every ``record_steps`` steps): step, the x and z forces of the grains on
-the upper walls, on the lid and on the lower box, and the lid height (the servo's own
-position); ``shear_end.dump``.
+test), fall and come to rest (``ke_stop``); the plane walls go, the lid is created a sphere
+radius above the highest grain and the servo brings it down until its force is within
+``servo_tolerance`` of the target at a check (every 0.05 s, at most ``_MAX_TIME``);
+``shear_start.dump``; the lower half moves in +x at ``shear_speed`` to ``shear_displacement
+L``, recorded every ``record_steps`` steps in ``shear.txt`` (:data:`RECORD_COLUMNS`: the x and
+z forces of the grains on the upper walls, the lid, the lower box and the collar, and the lid's
+height, the servo's own position); ``shear_end.dump``.
 
-What the measures use (``curve`` rows in ``state.json``): the shear force on the shear plane
-``T`` is the x force the grains exert on the upper walls and the lid (the upper half's grains
-are held by nothing else); the normal force on it is ``N = F_lid + W_up + F_z,upper walls``:
-the lid's force, the weight of the grains whose centre is above the plane at the start of the
-shear, and the (negative) vertical force of the grains on the upper walls (wall friction
-carries part of the load). ``tau = T / A`` and ``sigma_n = N / A`` over the shrinking contact
-area ``A = L (L - u)``, so that ``tau / sigma_n = T / N``.
+What the measures use (``curves`` in ``state.json``): the shear force ``T`` is the x force of
+the grains on the upper walls and the lid; the normal force on the shear plane is the servo's
+set force plus the weight of the grains whose centre is above the plane at the start of the
+shear, ``N = sigma L^2 + W_up`` (the lid's own force is noisy from one record point to the
+next; how well it follows the set force is ``lid_force_error``, the median relative
+deviation); ``tau = T / A`` and ``sigma_n = N / A`` over the shrinking contact area
+``A = L (L - u)``. Checks kept: ``force_balance_x`` (median of the x forces' sum over the
+shear force) and ``lost_grains``.
 """
 
 from __future__ import annotations
