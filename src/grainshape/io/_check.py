@@ -290,6 +290,26 @@ def check_mesh(mesh: TriangleMesh) -> TriangleMesh:
     return mesh.with_(vertices=v, faces=f, notes=mesh.notes + tuple(notes))
 
 
+def check_shell(mesh: TriangleMesh) -> TriangleMesh:
+    """:func:`check_mesh` of a mesh that is one closed, outward-oriented shell by construction
+    (the implicit surface's marching tetrahedra): when merging duplicate vertices and cleaning
+    degenerate or duplicate faces change nothing and note nothing, the mesh is returned as it is
+    (what :func:`check_mesh` would return) without the edge, orientation and component passes;
+    otherwise :func:`check_mesh` runs whole."""
+    v = np.asarray(mesh.vertices, dtype=np.float64)
+    f = np.asarray(mesh.faces, dtype=np.int64)
+    if len(v) < 4 or len(f) < 4 or not np.isfinite(v).all():
+        return check_mesh(mesh)
+    notes: list[str] = []
+    v2, f2 = _merge_vertices(v, f, notes)
+    if notes or len(v2) != len(v):
+        return check_mesh(mesh)
+    f2 = _clean_faces(v2, f2, notes)
+    if notes or len(f2) != len(f):
+        return check_mesh(mesh)
+    return mesh
+
+
 def _inner_shells(v, f, labels, keep: int, vols, limit: int = 20) -> list[int]:
     """Components (of the ``limit`` largest others) lying inside component ``keep``: cavities.
 

@@ -65,10 +65,20 @@ def unsupported_area(vertices, faces, points, spacing) -> tuple[float, float]:
         return 0.0, 0.0
     diag = float(np.linalg.norm(np.ptp(pts, axis=0)))
     k = min(_NEAR, len(pts))
-    d, nb = cKDTree(pts).query((a + b + c) / 3.0, k=k)
-    d, nb = d.reshape(len(f), k), nb.reshape(len(f), k)
-    rho = s[nb].max(axis=1)
-    far = d[:, 0]
+    # the nearest point first, searched within half the floor only: a place nearer than that
+    # to a point is in no gap, and only the places beyond it need their neighbours' spacing
+    tree = cKDTree(pts)
+    centre = (a + b + c) / 3.0
+    far = tree.query(centre, k=1, distance_upper_bound=0.5 * GAP_FLOOR * diag)[0]
+    if not (far > GAP_FLOOR * diag).any():
+        return 0.0, 0.0
+    beyond = np.flatnonzero(far > 0.5 * GAP_FLOOR * diag)
+    d, nb = tree.query(centre[beyond], k=k)
+    d, nb = d.reshape(len(beyond), k), nb.reshape(len(beyond), k)
+    rho = np.full(len(f), np.inf)
+    rho[beyond] = s[nb].max(axis=1)
+    far = np.zeros(len(f))
+    far[beyond] = d[:, 0]
     core = (far > GAP_FACTOR * rho) & (far > GAP_FLOOR * diag)
     if not core.any():
         return 0.0, 0.0

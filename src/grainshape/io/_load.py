@@ -14,7 +14,7 @@ from pathlib import Path
 
 from ..errors import GrainReadError, GrainshapeError, ParameterError
 from ..mesh import TriangleMesh
-from ._check import check_mesh
+from ._check import check_mesh, check_shell
 from ._obj import read_obj
 from ._off import read_off
 from ._ply import read_ply
@@ -223,7 +223,9 @@ def load_scan(path: str | os.PathLike, *, scale: float = 1.0, unit: str = "",
     notes = tuple(raw.notes) + tuple(n for n in (unit_note, unit_warning) if n)
     if notes:
         mesh = mesh.with_(notes=mesh.notes + notes)
-    mesh = check_mesh(mesh)
+    # the implicit surface is one closed, outward shell by construction (marching tetrahedra
+    # of one solid region, its largest shell): only its vertices and faces need the checks
+    mesh = check_shell(mesh) if report.surface.endswith("implicit") else check_mesh(mesh)
     d_eq = (6.0 * float(mass_properties(mesh).volume[0]) / math.pi) ** (1.0 / 3.0)
     warning = "; ".join(w for w in (report.warning, unit_warning,
                                      plausible_size_warning(d_eq, unit)) if w)
