@@ -179,3 +179,79 @@ def test_compiled_quadrics_agree_and_give_the_curvature_of_a_sphere():
     c1, r1 = quadric_fits(p, nrm, fr, nb[:, 1:13], 1e-3)
     np.testing.assert_allclose(c1, c2, rtol=1e-9, atol=1e-9 * np.abs(c2).max())
     np.testing.assert_allclose(r1, r2, rtol=1e-12)
+
+
+def test_check_shell_returns_a_clean_marched_mesh_as_check_mesh_would():
+    from grainshape.io._check import check_shell
+    from grainshape.io._marching import marching_tetrahedra
+    from grainshape.mesh import TriangleMesh
+
+    values, _ = _sphere_field()
+    v, f = marching_tetrahedra(values, np.full(3, -20 * 0.08), 0.08)
+    mesh = TriangleMesh(v, f, name="ball")
+    full = check_mesh(mesh)
+    assert np.array_equal(full.vertices, v) and np.array_equal(full.faces, f)
+    assert check_shell(mesh) is mesh
+    # a duplicated vertex (a face re-pointed to a copy of its corner): check_shell does what
+    # check_mesh does, the copy merged with a note
+    v2 = np.vstack([v, v[f[0, 0]]])
+    f2 = f.copy()
+    f2[0, 0] = len(v)
+    dup = TriangleMesh(v2, f2, name="ball")
+    a, b = check_shell(dup), check_mesh(dup)
+    assert np.array_equal(a.vertices, b.vertices) and np.array_equal(a.faces, b.faces)
+    assert a.notes == b.notes and any("merged 1 duplicate" in n for n in a.notes)
+
+
+def test_unsupported_area_agrees_with_the_rule_applied_to_every_triangle():
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+    from scipy.spatial import cKDTree
+
+    from grainshape.io import _gaps
+
+    truth = stones()[5]
+    scan = simulate_scan(truth, noise=0.0, holes=3, hole_size=0.02, rng=5)
+    pts = scan.points
+    s = cKDTree(pts).query(pts, k=4)[0][:, 3]
+    v, f = np.asarray(truth.vertices), np.asarray(truth.faces)
+    # every triangle's centroid against its 6 nearest points, as the module docstring states
+    a, b, c = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
+    area = 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
+    diag = float(np.linalg.norm(np.ptp(pts, axis=0)))
+    d, nb = cKDTree(pts).query((a + b + c) / 3, k=6)
+    rho, far = s[nb].max(axis=1), d[:, 0]
+    core = (far > _gaps.GAP_FACTOR * rho) & (far > _gaps.GAP_FLOOR * diag)
+    gap = core | (far > _gaps.GROW_FACTOR * rho) & (far > 0.5 * _gaps.GAP_FLOOR * diag)
+    fa, fb = _gaps._face_pairs(f)
+    sel = gap[fa] & gap[fb]
+    _, lab = connected_components(coo_matrix((np.ones(int(sel.sum())), (fa[sel], fb[sel])),
+                                             shape=(len(f), len(f))), directed=False)
+    has_core = np.zeros(lab.max() + 1, bool)
+    has_core[lab[core]] = True
+    un = gap & has_core[lab]
+    expected = (area[un].sum() / area.sum(),
+                np.bincount(lab[un], weights=area[un]).max() / area.sum())
+    total, largest = _gaps.unsupported_area(v, f, pts, s)
+    assert total > 0.005  # the holes are found
+    assert (total, largest) == pytest.approx(expected, rel=1e-12)
+    # no hole: nothing unsupported
+    full = simulate_scan(truth, noise=0.0, rng=5).points
+    assert _gaps.unsupported_area(v, f, full, cKDTree(full).query(full, k=4)[0][:, 3]) == (0.0, 0.0)
+
+
+def test_neighbours_renumbered_among_the_kept_points_are_theirs():
+    from scipy.spatial import cKDTree
+
+    from grainshape.io._scan import _sub_neighbours
+
+    rng = np.random.default_rng(8)
+    pts = rng.normal(size=(2000, 3))
+    keep = rng.random(2000) > 0.01
+    nb = cKDTree(pts).query(pts, k=17)[1]
+    sub = _sub_neighbours(nb, keep)
+    fresh = cKDTree(pts[keep]).query(pts[keep], k=17)[1]
+    whole = ~(sub < 0).any(axis=1)
+    assert 0.5 < whole.mean() < 1.0  # some rows lost a neighbour and are searched again
+    assert np.array_equal(sub[whole], fresh[whole])
+

@@ -53,6 +53,9 @@ _STRAY_FACTOR = 3.0
 _OFF_PLANE = 0.5
 _LINK_FACTOR = 3.0
 _NORMAL_K = 16
+#: nearest points (each point itself first) kept with the cleaned points when the normals are
+#: estimated: enough for the normals (16), the surface tests (13) and the implicit surface (17)
+NEIGHBOURS_K = 17
 
 
 @dataclass(frozen=True)
@@ -68,6 +71,9 @@ class CleanedPoints:
     debris_groups: int
     spacing: np.ndarray  # (N,) local spacing: distance of each point to its 3rd nearest neighbour
     noise: float = 0.0  # robust scale of the points' heights above their neighbours' planes
+    # (distances, indices) of each point's NEIGHBOURS_K nearest points (itself first), when the
+    # normals were estimated from them; None otherwise
+    neighbours: tuple | None = None
 
 
 def _plane_from(p3):
@@ -156,12 +162,19 @@ def _find_floor(pts, mode, rng):
     return plane.inliers | (plane.height < 0)
 
 
-def estimate_normals(points: np.ndarray, *, k: int = _NORMAL_K) -> np.ndarray:
-    """(N, 3) unit normals: smallest principal axis of the k nearest neighbours, oriented outward."""
+def estimate_normals(points: np.ndarray, *, k: int = _NORMAL_K,
+                     neighbours: np.ndarray | None = None) -> np.ndarray:
+    """(N, 3) unit normals: smallest principal axis of the k nearest neighbours, oriented outward.
+
+    ``neighbours``: (N, m >= k) indices of each point's nearest points (itself first), when
+    already found; their first ``k`` columns are used."""
     from scipy.spatial import cKDTree
 
     k = min(k, len(points))
-    _, nb = cKDTree(points).query(points, k=k)
+    if neighbours is not None and neighbours.shape[1] >= k:
+        nb = neighbours[:, :k]
+    else:
+        _, nb = cKDTree(points).query(points, k=k)
     n = neighbourhood_planes(points, nb)[1]
     out = np.einsum("ij,ij->i", n, points - points.mean(axis=0)) < 0
     n[out] *= -1
@@ -215,16 +228,22 @@ def clean_points(points, normals=None, *, floor: str = "auto",
             n_groups = n_comp - 1
             idx, spacing = idx[main], spacing[main]
     p = pts[idx]
+    near = None
     if nrm is not None:
         ln = np.linalg.norm(nrm[idx], axis=1, keepdims=True)
         good = np.isfinite(ln).all() and (ln > 0).all()
     if nrm is not None and good:
         n_out, source = nrm[idx] / ln, "file"
     else:
-        n_out, source = estimate_normals(p), "estimated"
+        if len(p) > 1:
+            near = tuple(np.asarray(a).reshape(len(p), -1)
+                         for a in cKDTree(p).query(p, k=min(NEIGHBOURS_K, len(p))))
+        n_out = estimate_normals(p, neighbours=None if near is None else near[1])
+        source = "estimated"
     if len(spacing) != len(p):
         spacing = _spacing(p)
-    return CleanedPoints(p, n_out, source, n_floor, n_stray, n_debris, n_groups, spacing, noise)
+    return CleanedPoints(p, n_out, source, n_floor, n_stray, n_debris, n_groups, spacing, noise,
+                         near)
 
 
 def _spacing(p):

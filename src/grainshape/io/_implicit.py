@@ -68,7 +68,8 @@ class ImplicitSurface:
     normals_flipped: int
 
 
-def surface_points(points: np.ndarray, seeds: np.ndarray | None = None, *, k: int = _PLANE_K):
+def surface_points(points: np.ndarray, seeds: np.ndarray | None = None, *, k: int = _PLANE_K,
+                   neighbours: tuple | None = None):
     """(N,) bool: the points that lie on the surface sampled by their neighbours, and (N,) spacing.
 
     Left out: **isolated** points, whose distance to their 3rd nearest neighbour ``s`` exceeds 3
@@ -80,6 +81,8 @@ def surface_points(points: np.ndarray, seeds: np.ndarray | None = None, *, k: in
     known to be on the grain: the radial fit's inliers), the points not linked to a seed through
     neighbours nearer than 3 times the smaller of their spacings (a cluster of stray points away
     from the grain). The spacing returned is the mean distance to the 8 nearest neighbours.
+    ``neighbours``: (distances, indices) of each point's nearest points (itself first, at least
+    ``k + 1`` of them), when already found.
     """
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
@@ -87,7 +90,10 @@ def surface_points(points: np.ndarray, seeds: np.ndarray | None = None, *, k: in
 
     n = len(points)
     k = min(k, n - 1)
-    dist, nb = cKDTree(points).query(points, k=k + 1)
+    if neighbours is not None and neighbours[1].shape[1] >= k + 1:
+        dist, nb = neighbours[0][:, :k + 1], neighbours[1][:, :k + 1]
+    else:
+        dist, nb = cKDTree(points).query(points, k=k + 1)
     s3 = dist[:, 3]
     mean8 = dist[:, 1:9].mean(axis=1)
     height = _plane_height(points, points, nb)
@@ -226,8 +232,8 @@ class _BandField:
 
         self.cells, self.near, self.big = cells, near, big
         self.pts, self.width = pts, width
-        grid = np.indices(cells).reshape(3, -1).T
-        self.position = lambda idx: origin + step * grid[idx]
+        self.position = lambda idx: origin + step * np.stack(np.unravel_index(idx, cells),
+                                                             axis=1)
         k = min(_IMLS_K, len(pts))
         self.band = np.flatnonzero(near)
         self.x = self.position(self.band)
@@ -236,12 +242,14 @@ class _BandField:
         self.lab = lab.ravel()
         self.n_lab = n_lab
         border = np.zeros(n_lab + 1, bool)
-        on_border = ((grid == 0) | (grid == np.array(cells) - 1)).any(axis=1)
-        border[self.lab[on_border]] = True
+        for axis in range(3):
+            border[np.take(lab, [0, -1], axis=axis).ravel()] = True
         self.inner = np.flatnonzero(~border[1:]) + 1
         if len(self.inner):
-            # a region inside takes the sign of the distance at a few of its nodes
-            order = np.argsort(self.lab, kind="stable")
+            # a region inside takes the sign of the distance at its first 5 nodes (fewer when
+            # it has fewer: the rest of the probes are not counted)
+            nodes = np.flatnonzero(np.isin(self.lab, self.inner))
+            order = nodes[np.argsort(self.lab[nodes], kind="stable")]
             starts = np.searchsorted(self.lab[order], self.inner)
             probe = order[np.minimum(starts[:, None] + np.arange(5)[None, :], len(order) - 1)]
             self.same = self.lab[probe] == self.inner[:, None]
@@ -336,7 +344,8 @@ def _one_solid(values, big):
     return out
 
 
-def implicit_surface(points, normals, spacing, *, noise: float = 0.0, where: str = "<points>"):
+def implicit_surface(points, normals, spacing, *, noise: float = 0.0, where: str = "<points>",
+                     neighbours: np.ndarray | None = None):
     """Closed surface ``f = 0`` of the implicit distance of oriented points (module docstring).
 
     Parameters
@@ -352,6 +361,9 @@ def implicit_surface(points, normals, spacing, *, noise: float = 0.0, where: str
         the distance's weights is three times it.
     where : str
         Starts error messages.
+    neighbours : (N, m) int array or None
+        Each point's ``m = min(17, N)`` nearest points (itself first) when already found; a
+        row holding a -1 (a neighbour that is not among ``points``) is searched here.
 
     Raises
     ------
@@ -367,7 +379,14 @@ def implicit_surface(points, normals, spacing, *, noise: float = 0.0, where: str
     # the sign from the smooth principal-component normals (sharp edges between exact facet
     # normals would mislead the propagation), the direction from the file's when it has them
     tree = cKDTree(pts)
-    _, nb = tree.query(pts, k=min(17, len(pts)))
+    m = min(17, len(pts))
+    if neighbours is not None and neighbours.shape == (len(pts), m):
+        nb = np.array(neighbours, dtype=np.int64)
+        redo = np.flatnonzero((nb < 0).any(axis=1))
+        if len(redo):
+            nb[redo] = np.asarray(tree.query(pts[redo], k=m)[1]).reshape(len(redo), m)
+    else:
+        _, nb = tree.query(pts, k=m)
     pca = neighbourhood_planes(pts, nb)[1]
     pca, flipped, otree = orientation_tree(pts, pca, neighbours=nb)
     if normals is None:

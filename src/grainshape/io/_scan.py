@@ -231,7 +231,9 @@ def _surface_of_points(points, normals, *, surface, floor, max_filled, name, sou
         # the share off the fit among the points of the grain's surface (stray points aside)
         from ._implicit import surface_points
 
-        grain, spacing8 = surface_points(cl.points, None if fit is None else fit.inlier & ~fit.off)
+        near = _neighbours(cl)
+        grain, spacing8 = surface_points(cl.points, None if fit is None else fit.inlier & ~fit.off,
+                                         neighbours=near)
         off = 0.0 if fit is None else _off_share(fit.off, cl.spacing, grain)
     if surface != "fit" and not few and (fit is None or surface == "implicit" or off > OFF_LIMIT):
         if surface == "implicit":
@@ -243,7 +245,7 @@ def _surface_of_points(points, normals, *, surface, floor, max_filled, name, sou
                       f"(more than {100 * OFF_LIMIT:g}%): the grain is not star-shaped about its "
                       "centroid, or has edges the fit rounds between sparse points")
         try:
-            return _implicit(cl, grain, spacing8, fit, base, reason, max_filled=max_filled,
+            return _implicit(cl, grain, spacing8, near, fit, base, reason, max_filled=max_filled,
                              name=name, source=source, unit=unit, where=where, floor=floor)
         except (MeshQualityError, StarShapeError) as exc:
             if fit is None or surface == "implicit":
@@ -370,15 +372,39 @@ def _check_unseen(filled, largest, max_filled, what, where, cl=None, floor="auto
                    f"(--max-hole){cut}")
 
 
-def _implicit(cl, grain, spacing8, fit, base, reason, *, max_filled, name, source, unit, where,
-              floor="auto"):
+def _neighbours(cl):
+    """(distances, indices) of the cleaned points' ``NEIGHBOURS_K`` nearest points (each point
+    itself first): the cleaning's when it estimated the normals from them, else searched once
+    here for the surface tests and the implicit surface."""
+    from scipy.spatial import cKDTree
+
+    from ._clean import NEIGHBOURS_K
+
+    if cl.neighbours is not None:
+        return cl.neighbours
+    n = len(cl.points)
+    return tuple(np.asarray(a).reshape(n, -1)
+                 for a in cKDTree(cl.points).query(cl.points, k=min(NEIGHBOURS_K, n)))
+
+
+def _sub_neighbours(nb, keep):
+    """The neighbour indices ``nb`` (N, m) of the points ``keep`` (N,) bool, renumbered among
+    them; -1 where a neighbour is not kept (that row is searched again)."""
+    rows = nb[keep]
+    renumber = np.cumsum(keep) - 1
+    return np.where(keep[rows], renumber[rows], -1)
+
+
+def _implicit(cl, grain, spacing8, near, fit, base, reason, *, max_filled, name, source, unit,
+              where, floor="auto"):
     """The implicit surface of the grain's points (concave grains), checked and reported."""
     from ._implicit import implicit_surface
 
     noise = fit.residual_scale if fit is not None else 0.0
     pts = cl.points[grain]
     imp = implicit_surface(pts, cl.normals[grain] if cl.normals_source == "file" else None,
-                           spacing8[grain], noise=noise, where=where)
+                           spacing8[grain], noise=noise, where=where,
+                           neighbours=_sub_neighbours(near[1], grain))
     n_off = int((~grain).sum())
     u = f" {unit}" if unit else ""
     note = (f"implicit surface of {len(pts)} of {base['points']} points (signed distance of the "
