@@ -255,3 +255,20 @@ def test_neighbours_renumbered_among_the_kept_points_are_theirs():
     assert 0.5 < whole.mean() < 1.0  # some rows lost a neighbour and are searched again
     assert np.array_equal(sub[whole], fresh[whole])
 
+
+def test_a_forced_fit_says_it_was_asked_for_and_how_much_lies_off_it():
+    import re
+
+    concave = simulate_scan(stones()[54], n_points=20_000, noise=0.005, rng=54)
+    auto = surface_from_scan(concave.points, None, concave.normals)[1]
+    assert auto.surface == "implicit"
+    rep = surface_from_scan(concave.points, None, concave.normals, surface="fit")[1]
+    assert rep.surface == "fit"
+    assert rep.surface_reason.startswith("asked for (surface='fit'): ")
+    share = float(re.search(r"([0-9.]+)% of the sampled surface lies off", rep.surface_reason)[1])
+    assert share > 1.0 and "more than the 1%" in rep.surface_reason
+    assert "one radial surface" not in rep.surface_reason
+    star = simulate_scan(stones()[5], n_points=20_000, noise=0.005, rng=5)
+    rep = surface_from_scan(star.points, None, star.normals, surface="fit")[1]
+    assert rep.surface_reason.startswith("asked for (surface='fit'): ")
+    assert "more than" not in rep.surface_reason

@@ -266,7 +266,8 @@ def _surface_of_points(points, normals, *, surface, floor, max_filled, name, sou
             f"points removed, {rejected} rejected by the robust weights)")
     mesh = TriangleMesh(fit.vertices, fit.faces, name=name, unit=unit, source=source,
                         notes=(note,))
-    reason = failed or (f"the points lie on one radial surface ({100 * off:.2f}% of the sampled "
+    reason = failed or (_forced_fit_reason(off) if surface == "fit" else
+                        f"the points lie on one radial surface ({100 * off:.2f}% of the sampled "
                         f"surface off it, at most {100 * OFF_LIMIT:g}%)"
                         if not few or off <= OFF_LIMIT else
                         f"{100 * off:.1f}% of the sampled surface lies off the radial fit, but "
@@ -274,6 +275,15 @@ def _surface_of_points(points, normals, *, surface, floor, max_filled, name, sou
                         f"{IMPLICIT_MIN_POINTS})")
     return mesh, ScanReport(surface="fit", surface_reason=reason,
                             outliers_removed=cl.stray_points + rejected, **base)
+
+
+def _forced_fit_reason(off):
+    """The reason of a fit asked for (``surface='fit'``): the option, and how much of the
+    sampled surface lies off the fit (beyond the share ``auto`` accepts, it says so)."""
+    beyond = (f", more than the {100 * OFF_LIMIT:g}% beyond which 'auto' takes the implicit "
+              "surface" if off > OFF_LIMIT else "")
+    return (f"asked for (surface='fit'): {100 * off:.2f}% of the sampled surface lies off the "
+            f"radial fit{beyond}")
 
 
 def _off_share(off, spacing, among=None):
