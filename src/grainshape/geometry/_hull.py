@@ -17,11 +17,11 @@
 from __future__ import annotations
 
 import functools
-import os
 from dataclasses import dataclass
 
 import numpy as np
 
+from .._jit import numba_disabled
 from ..errors import MeshQualityError
 
 __all__ = ["Hull", "QHULL_OPTIONS", "convex_hull", "hull_volume", "radial_hull_volumes",
@@ -114,7 +114,7 @@ def hull_volume(points, *, where=None, what: str | None = None) -> float:
 def _loops():
     """The compiled Quickhull loops, or None (numba not installed, or the environment variable
     ``GRAINSHAPE_NO_NUMBA`` set to a non-empty value other than ``0``)."""
-    if os.environ.get("GRAINSHAPE_NO_NUMBA", "0") not in ("", "0"):
+    if numba_disabled():
         return None
     from . import _quickhull
 

@@ -40,11 +40,11 @@ time, to about 1e-14 relative (tests/geometry/test_radial_fast.py).
 from __future__ import annotations
 
 import functools
-import os
 from dataclasses import dataclass
 
 import numpy as np
 
+from .._jit import compile_loops
 from . import _kernel
 
 #: An edge is reflex when its orientation determinant exceeds this times the sum of the
@@ -337,21 +337,9 @@ def _volume_area_loops(rt, faces, det, cross, volume, area):
 
 @functools.lru_cache(maxsize=1)
 def _jit_kernel():
-    """The numba-compiled :func:`_volume_area_loops`, or None (numba not installed, or the
-    environment variable ``GRAINSHAPE_NO_NUMBA`` set to a non-empty value other than ``0``)."""
-    if os.environ.get("GRAINSHAPE_NO_NUMBA", "0") not in ("", "0"):
-        return None
-    try:
-        import numba
-    except ImportError:
-        return None
-    # no fastmath: the sums keep IEEE semantics (results within a few ulps of the numpy path).
-    # Compiling takes 1-2 s: the machine code is cached on disk (next to this file, or in the
-    # user's cache directory when that is read-only) so only the first process pays it.
-    try:
-        return numba.njit(nogil=True, boundscheck=False, cache=True)(_volume_area_loops)
-    except RuntimeError:        # no writable cache location: compile in every process
-        return numba.njit(nogil=True, boundscheck=False)(_volume_area_loops)
+    """The numba-compiled :func:`_volume_area_loops`, or None
+    (:func:`grainshape._jit.compile_loops`)."""
+    return compile_loops(_volume_area_loops)
 
 
 def _any_reflex(rt: np.ndarray, edges: np.ndarray, k: np.ndarray) -> np.ndarray:

@@ -14,9 +14,10 @@ The two agree to rounding (tests/scan/test_scan_implicit.py).
 from __future__ import annotations
 
 import functools
-import os
 
 import numpy as np
+
+from .._jit import compile_loops
 
 __all__ = ["imls_values", "quadric_fits"]
 
@@ -106,17 +107,8 @@ def _quadric_loops(pts, nrm, fr, nb, ridge, c, reach):
 
 @functools.lru_cache(maxsize=1)
 def _compiled_quadrics():
-    """:func:`_quadric_loops` compiled by numba, or None (as :func:`_compiled`)."""
-    if os.environ.get("GRAINSHAPE_NO_NUMBA", "0") not in ("", "0"):
-        return None
-    try:
-        import numba
-    except ImportError:
-        return None
-    try:
-        return numba.njit(nogil=True, boundscheck=False, cache=True)(_quadric_loops)
-    except RuntimeError:
-        return numba.njit(nogil=True, boundscheck=False)(_quadric_loops)
+    """:func:`_quadric_loops` compiled by numba, or None (:func:`grainshape._jit.compile_loops`)."""
+    return compile_loops(_quadric_loops)
 
 
 def quadric_fits(pts, nrm, fr, nb, ridge, *, compiled: bool = True):
@@ -147,18 +139,8 @@ def quadric_fits(pts, nrm, fr, nb, ridge, *, compiled: bool = True):
 
 @functools.lru_cache(maxsize=1)
 def _compiled():
-    """:func:`_imls_loops` compiled by numba (machine code cached on disk), or None (numba not
-    installed, or ``GRAINSHAPE_NO_NUMBA`` set to a non-empty value other than ``0``)."""
-    if os.environ.get("GRAINSHAPE_NO_NUMBA", "0") not in ("", "0"):
-        return None
-    try:
-        import numba
-    except ImportError:
-        return None
-    try:
-        return numba.njit(nogil=True, boundscheck=False, cache=True)(_imls_loops)
-    except RuntimeError:        # no writable cache location: compile in every process
-        return numba.njit(nogil=True, boundscheck=False)(_imls_loops)
+    """:func:`_imls_loops` compiled by numba, or None (:func:`grainshape._jit.compile_loops`)."""
+    return compile_loops(_imls_loops)
 
 
 def _imls_numpy(x, nb, d, pts, nrm, width, fr, c, reach):

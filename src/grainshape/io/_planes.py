@@ -14,9 +14,10 @@ itself); tests/scan/test_scan_implicit.py compares them.
 from __future__ import annotations
 
 import functools
-import os
 
 import numpy as np
+
+from .._jit import compile_loops
 
 __all__ = ["neighbourhood_planes"]
 
@@ -105,18 +106,8 @@ def _planes_loops(points, nb, centre, normal):
 
 @functools.lru_cache(maxsize=1)
 def _compiled():
-    """:func:`_planes_loops` compiled by numba (machine code cached on disk), or None (numba
-    not installed, or ``GRAINSHAPE_NO_NUMBA`` set to a non-empty value other than ``0``)."""
-    if os.environ.get("GRAINSHAPE_NO_NUMBA", "0") not in ("", "0"):
-        return None
-    try:
-        import numba
-    except ImportError:
-        return None
-    try:
-        return numba.njit(nogil=True, boundscheck=False, cache=True)(_planes_loops)
-    except RuntimeError:        # no writable cache location: compile in every process
-        return numba.njit(nogil=True, boundscheck=False)(_planes_loops)
+    """:func:`_planes_loops` compiled by numba, or None (:func:`grainshape._jit.compile_loops`)."""
+    return compile_loops(_planes_loops)
 
 
 def neighbourhood_planes(points, nb, *, compiled: bool = True):
