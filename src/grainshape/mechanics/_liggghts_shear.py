@@ -64,6 +64,7 @@ from ._liggghts import (
     _MAX_TIME,
     _bodies,
     _clumps,
+    _loop,
     _write_templates,
     liggghts_exe,
     rayleigh_dt,
@@ -156,12 +157,6 @@ def write_shear_meshes(folder: Path, geo: dict) -> None:
                                                   (L - 2 * g) * Y)], cell)
 
 
-def _loop(var, label, done, condition, chunks, timeout) -> str:
-    return (f"variable {var} loop {chunks}\nlabel {label}\nrun {{chunk}} pre no post no\n"
-            f'if "{condition}" then "jump SELF {done}"\nnext {var}\njump SELF {label}\n'
-            f"{timeout}label {done}\n")
-
-
 def _fail(what: str) -> str:
     return f'print "GRAINSHAPE FAILED {what}"\njump SELF finish\n'
 
@@ -203,14 +198,9 @@ variable zl equal f_lid[9]
 variable ferr equal abs(f_lid[3]/{force!r}-1.0)
 thermo_style custom step atoms c_ke c_zmax v_fzl v_zl
 run {chunk}
-variable k loop {chunks}
-label consolidate
-run {chunk} pre no post no
-if "${{ferr}} < {tol!r}" then "jump SELF consolidated"
-next k
-jump SELF consolidate
-""" + _fail("SERVO did not bring the lid to {force!r} N within {tol!r} in {max_time!r} s") + """\
-label consolidated
+""" + _loop("k", "consolidate", "consolidated", "${{ferr}} < {tol!r}", "{chunks}",
+            _fail("SERVO did not bring the lid to {force!r} N within {tol!r} in {max_time!r} "
+                  "s")) + """\
 print "GRAINSHAPE CONSOLIDATED step ${{st}} lid force ${{fzl}} N at z ${{zl}}"
 write_dump all custom shear_start.dump id id_multisphere x y z radius mass modify format {fmt}
 """
