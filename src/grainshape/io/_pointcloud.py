@@ -45,14 +45,15 @@ _EARLY_ITER = 3
 _EARLY_FOLDS = 3.0
 
 
-def _fold_share(points, faces, centre, max_fold_angle):
-    """Share of the triangles seen from ``centre`` at more than ``max_fold_angle`` degrees."""
+def _bad_triangles(points, faces, centre, max_fold_angle):
+    """``(facing, fold)``, (F,) bool: the triangles facing ``centre`` (or edge-on), and those
+    seen from it at more than ``max_fold_angle`` degrees from their normal (facing ones too)."""
     a, b, c = (points[faces[:, i]] - centre for i in range(3))
     normal = np.cross(b - a, c - a)
+    tet = np.einsum("ij,ij->i", a, normal)  # 6 x signed volume of (centre, a, b, c)
     ray = (a + b + c) / 3.0
-    cos = np.einsum("ij,ij->i", a, normal) / (np.linalg.norm(normal, axis=1)
-                                               * np.linalg.norm(ray, axis=1) + 1e-300)
-    return float(np.mean(cos < np.cos(np.radians(max_fold_angle))))
+    cos = tet / (np.linalg.norm(normal, axis=1) * np.linalg.norm(ray, axis=1) + 1e-300)
+    return tet <= 0, cos < np.cos(np.radians(max_fold_angle))
 
 
 def _triangulate(points: np.ndarray, centre: np.ndarray, where: str):
@@ -144,7 +145,7 @@ def surface_from_points(points, *, name: str = "", source: str = "", unit: str =
         if not inside:
             raise StarShapeError(where, "the centroid falls outside the points (no direction "
                                         "surrounds it); the grain is not star-shaped about it")
-        folds = _fold_share(pts[keep], faces, centre, max_fold_angle) if (
+        folds = float(_bad_triangles(pts[keep], faces, centre, max_fold_angle)[1].mean()) if (
             n_iter >= _EARLY_ITER) else 0.0
         if folds > _EARLY_FOLDS * max_fold_fraction:
             # the centre is near its final place: no centre update will bring the folds down
@@ -170,13 +171,7 @@ def surface_from_points(points, *, name: str = "", source: str = "", unit: str =
         raise StarShapeError(where, "the centroid falls outside the points; the grain is not "
                                     "star-shaped about it")
 
-    a, b, c = (used_pts[faces[:, i]] - centre for i in range(3))
-    normal = np.cross(b - a, c - a)
-    tet = np.einsum("ij,ij->i", a, normal)  # 6 x signed volume of (centre, a, b, c)
-    facing = tet <= 0
-    ray = (a + b + c) / 3.0
-    cos = tet / (np.linalg.norm(normal, axis=1) * np.linalg.norm(ray, axis=1) + 1e-300)
-    fold = cos < np.cos(np.radians(max_fold_angle))
+    facing, fold = _bad_triangles(used_pts, faces, centre, max_fold_angle)
     bad = facing | fold
     share = bad.mean()
     used = np.zeros(len(used_pts), dtype=bool)
