@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["TriangleMesh", "cross_rows", "subdivide_mesh", "unit_icosahedron"]
+__all__ = ["TriangleMesh", "cross_rows", "plane_bases", "subdivide_mesh", "unit_icosahedron"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -105,6 +105,16 @@ def cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     a0, a1, a2 = a[:, 0], a[:, 1], a[:, 2]
     b0, b1, b2 = b[:, 0], b[:, 1], b[:, 2]
     return np.column_stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
+def plane_bases(normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(e1, e2)``, (K, 3) each: an orthonormal basis of the plane normal to each unit row of
+    ``normals`` (K, 3), ``e1 = n x a / |n x a|`` with ``a`` the x axis (the y axis where ``n``
+    is within 26 degrees of x) and ``e2 = n x e1``."""
+    helper = np.where(np.abs(normals[:, [0]]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
+    e1 = cross_rows(normals, helper)
+    e1 /= np.linalg.norm(e1, axis=1, keepdims=True)
+    return e1, cross_rows(normals, e1)
 
 
 def unit_icosahedron() -> tuple[np.ndarray, np.ndarray]:

@@ -166,11 +166,11 @@ def test_compiled_neighbourhood_planes_agree_with_numpy_eigh():
 
 def test_compiled_quadrics_agree_and_give_the_curvature_of_a_sphere():
     from grainshape.io._imls import _compiled_quadrics, quadric_fits
-    from grainshape.io._implicit import _frames
+    from grainshape.mesh import plane_bases
 
     p, nb = _noisy_sphere(seed=1)
     nrm = p / np.linalg.norm(p, axis=1, keepdims=True)
-    fr = _frames(nrm)
+    fr = np.stack(plane_bases(nrm), axis=1)
     c2, r2 = quadric_fits(p, nrm, fr, nb[:, 1:13], 1e-3, compiled=False)
     # z = -t^2 / (2 R) on the unit sphere: c0 = c2 = -1/2, c1 = 0 (medians: noisy points)
     np.testing.assert_allclose(np.median(c2, axis=0), [-0.5, 0.0, -0.5], atol=0.08)

@@ -29,7 +29,7 @@ from collections.abc import Iterable, Sequence
 import numpy as np
 
 from ..errors import ParameterError
-from ..mesh import TriangleMesh, cross_rows
+from ..mesh import TriangleMesh, plane_bases
 
 __all__ = ["sieve_size", "sieve_sizes", "caliper_dimensions", "hull_points"]
 
@@ -58,18 +58,9 @@ def _half_sphere(m: int) -> np.ndarray:
     return np.column_stack([r * np.cos(phi), r * np.sin(phi), z])
 
 
-def _plane_basis(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Orthonormal (e1, e2) of the planes normal to the rows of ``n`` (K, 3)."""
-    helper = np.where(np.abs(n[:, [0]]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
-    e1 = cross_rows(n, helper)
-    e1 /= np.linalg.norm(e1, axis=1, keepdims=True)
-    e2 = cross_rows(n, e1)
-    return e1, e2
-
-
 def _square_sides(v: np.ndarray, n: np.ndarray, angles: np.ndarray) -> np.ndarray:
     """(K, T) side of the square containing the projection along each n, rotated by each angle."""
-    e1, e2 = _plane_basis(n)
+    e1, e2 = plane_bases(n)
     p1 = v @ e1.T  # (V, K)
     p2 = v @ e2.T
     c, s = np.cos(angles), np.sin(angles)
@@ -89,7 +80,7 @@ def _paired_sides(v: np.ndarray, x: np.ndarray) -> np.ndarray:
     """(K,) square side for K orientations ``x`` (K, 3): polar, azimuth of n, in-plane angle."""
     st = np.sin(x[:, 0])
     n = np.column_stack([st * np.cos(x[:, 1]), st * np.sin(x[:, 1]), np.cos(x[:, 0])])
-    e1, e2 = _plane_basis(n)
+    e1, e2 = plane_bases(n)
     p1, p2 = v @ e1.T, v @ e2.T
     c, s = np.cos(x[:, 2]), np.sin(x[:, 2])
     a = p1 * c + p2 * s

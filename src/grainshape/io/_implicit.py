@@ -39,6 +39,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import MeshQualityError
+from ..mesh import plane_bases
 from ._orient import orient_normals, orientation_tree, subtree_flips
 from ._planes import neighbourhood_planes
 
@@ -168,14 +169,6 @@ def on_surface(points: np.ndarray, which: np.ndarray, seeds: np.ndarray, *,
     return on & linked[lab[which]]
 
 
-def _frames(nrm):
-    """(N, 2, 3) two unit tangents orthogonal to each unit normal."""
-    a = np.where((np.abs(nrm[:, 0]) < 0.9)[:, None], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0])
-    t1 = np.cross(nrm, a)
-    t1 /= np.linalg.norm(t1, axis=1, keepdims=True)
-    return np.stack([t1, np.cross(nrm, t1)], axis=1)
-
-
 def point_quadrics(pts, nrm, nb):
     """(N, 2, 3) tangent frames and (N, 3) curvature terms of each point's osculating quadric.
 
@@ -186,7 +179,7 @@ def point_quadrics(pts, nrm, nb):
     """
     from ._imls import quadric_fits
 
-    fr = _frames(nrm)
+    fr = np.stack(plane_bases(nrm), axis=1)         # (N, 2, 3) unit tangents
     c, reach = quadric_fits(pts, nrm, fr, nb[:, 1:], _RIDGE)
     return fr, c, reach
 
@@ -222,6 +215,12 @@ def band_mismatch(values, near):
     return out & near
 
 
+def _border_regions(lab):
+    """The labels of the regions of a labelled (nx, ny, nz) grid that touch its border."""
+    return np.unique(np.concatenate([np.take(lab, [0, -1], axis=axis).ravel()
+                                     for axis in range(3)]))
+
+
 class _BandField:
     """The implicit distance on the band's nodes, the sign of each grid region beyond it
     (probed at a few of its nodes), and the nodes' nearest points kept, so that the values after
@@ -242,8 +241,7 @@ class _BandField:
         self.lab = lab.ravel()
         self.n_lab = n_lab
         border = np.zeros(n_lab + 1, bool)
-        for axis in range(3):
-            border[np.take(lab, [0, -1], axis=axis).ravel()] = True
+        border[_border_regions(lab)] = True
         self.inner = np.flatnonzero(~border[1:]) + 1
         if len(self.inner):
             # a region inside takes the sign of the distance at its first 5 nodes (fewer when
@@ -335,9 +333,7 @@ def _one_solid(values, big):
         size[0] = 0
         inside = lab == int(np.argmax(size))
     lab, n = ndimage.label(~inside, structure=full)
-    border = np.unique(np.concatenate([lab[[0, -1]].ravel(), lab[:, [0, -1]].ravel(),
-                                       lab[:, :, [0, -1]].ravel()]))
-    inside |= ~np.isin(lab, border)
+    inside |= ~np.isin(lab, _border_regions(lab))
     out = values.copy()
     out[~inside & (values < 0)] = big
     out[inside & (values >= 0)] = -big
