@@ -46,7 +46,7 @@ def draw(gen, n: int, rng: np.random.Generator, chunk, max_rounds: int | None,
     accepted = 0
     drawn = 0
     rounds = 0
-    valid_in_batches = 0  # every kept candidate of the drawn batches (rate estimate)
+    kept_in_batches = 0   # every kept candidate of the drawn batches (rate estimate)
     examined = 0          # candidates decided: whole batches, but the part of a last batch
     #                       a calibration measured (_accept)
     m = None
@@ -70,7 +70,7 @@ def draw(gen, n: int, rng: np.random.Generator, chunk, max_rounds: int | None,
         kept, hull, seen = gen._accept(radii, rng, n - accepted)
         examined += seen
         idx = np.flatnonzero(kept)
-        valid_in_batches += len(idx)
+        kept_in_batches += len(idx)
         before = drawn
         need = n - accepted
         if len(idx) >= need:
@@ -79,7 +79,7 @@ def draw(gen, n: int, rng: np.random.Generator, chunk, max_rounds: int | None,
         else:
             drawn += BATCH
         accepted += len(idx)
-        rate = 1.0 - valid_in_batches / examined
+        rate = 1.0 - kept_in_batches / examined
         if rate > MAX_REJECTION:
             raise GrainshapeError(
                 f"{rate:.2%} of {examined} generated candidates were rejected "
