@@ -424,7 +424,8 @@ def _implicit(cl, grain, spacing8, near, fit, base, reason, *, max_filled, name,
     if len(imp.faces) < 4:
         raise MeshQualityError(where, "the implicit surface of the points is empty")
     # one closed, outward shell by construction (marching tetrahedra of one solid region):
-    # no repair for check_mesh to make
+    # load_scan gives it the vertex and face checks (io._check.check_shell), which fall back
+    # on the whole check_mesh when they would change or note anything
     mesh = TriangleMesh(imp.vertices, imp.faces, name=name, unit=unit, source=source,
                         notes=(note,))
     _check_centroid_inside(mesh, where)
