@@ -38,11 +38,14 @@ from ._check import volume_centroid
 __all__ = ["surface_from_points"]
 
 _CENTRE_TOL = 1e-9  # relative to the bounding-box diagonal
-#: from this centre update on, a triangulation with more than _EARLY_FOLDS times the tolerated
-#: share of folds ends the attempt (the centre then moves by a small fraction of its first
-#: moves; each update costs one convex hull: 0.2 s for 30 000 points)
-_EARLY_ITER = 3
-_EARLY_FOLDS = 3.0
+#: a triangulation with more folds than these multiples of the tolerated share ends the attempt:
+#: the first one (about the mean of the points) beyond 5 times, every later one beyond 3 times
+#: (each centre update costs one convex hull: 0.15 to 0.2 s for 30 000 points). Measured on the
+#: vertex sets of the embedded stones refined unevenly (levels 0-3 and 1-4, and the decimated
+#: scanner mesh's; every 4th stone and the 42 concave ones, 225 sets): the 209 that end as a star
+#: mesh have at most 13.0 % folds in the first triangulation and 4.8 % in the second; 3 of the
+#: 16 refused have 25 to 52 % in the first (a concave stone's vertices), and end there.
+_EARLY_FOLDS = (5.0, 3.0)
 
 
 def _bad_triangles(points, faces, centre, max_fold_angle):
@@ -145,16 +148,16 @@ def surface_from_points(points, *, name: str = "", source: str = "", unit: str =
         if not inside:
             raise StarShapeError(where, "the centroid falls outside the points (no direction "
                                         "surrounds it); the grain is not star-shaped about it")
-        folds = float(_bad_triangles(pts[keep], faces, centre, max_fold_angle)[1].mean()) if (
-            n_iter >= _EARLY_ITER) else 0.0
-        if folds > _EARLY_FOLDS * max_fold_fraction:
-            # the centre is near its final place: no centre update will bring the folds down
-            # to the share tolerated (a grain that is not star-shaped; each update costs a hull)
+        folds = float(_bad_triangles(pts[keep], faces, centre, max_fold_angle)[1].mean())
+        if folds > _EARLY_FOLDS[min(n_iter, 2) - 1] * max_fold_fraction:
+            # no centre update will bring the folds down to the share tolerated (a grain that
+            # is not star-shaped; each update costs a hull)
             raise StarShapeError(where, "the points do not describe a star-shaped grain about "
                                         f"its centroid: {100 * folds:.2f}% of {len(faces)} "
                                         "triangles are bad (folds or facing the centre, seen at "
-                                        f"more than {max_fold_angle:g} degrees, after {n_iter} "
-                                        "centre updates)")
+                                        f"more than {max_fold_angle:g} degrees, about "
+                                        + ("the mean of the points)" if n_iter == 1 else
+                                           f"the centre after {n_iter - 1} updates)"))
         _, new_centre = volume_centroid(pts[keep], faces)
         move = float(np.linalg.norm(new_centre - centre))
         centre = new_centre
