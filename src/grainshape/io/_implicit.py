@@ -40,6 +40,7 @@ import numpy as np
 
 from ..errors import MeshQualityError
 from ..mesh import plane_bases
+from ._grid_knn import grid_neighbours
 from ._orient import orient_normals, orientation_tree, subtree_flips
 from ._planes import neighbourhood_planes
 
@@ -236,7 +237,7 @@ class _BandField:
         k = min(_IMLS_K, len(pts))
         self.band = np.flatnonzero(near)
         self.x = self.position(self.band)
-        self.d, self.nb = (a.reshape(len(self.x), k) for a in tree.query(self.x, k=k))
+        self.d, self.nb = grid_neighbours(pts, self.x, self.band, cells, step, k, tree)
         lab, n_lab = ndimage.label(~near.reshape(cells))
         self.lab = lab.ravel()
         self.n_lab = n_lab
