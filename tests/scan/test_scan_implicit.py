@@ -203,6 +203,36 @@ def test_check_shell_returns_a_clean_marched_mesh_as_check_mesh_would():
     assert a.notes == b.notes and any("merged 1 duplicate" in n for n in a.notes)
 
 
+def test_check_shell_keeps_the_slivers_of_a_closed_shell_as_check_mesh_does():
+    # a closed cube whose face diagonal carries a midpoint and a zero-area face closing it (as
+    # the marching tetrahedra make when the zero set passes at a node): the same mesh and notes
+    # as check_mesh, and the note says the sliver was kept; a shell with a repeated-vertex face
+    # as well goes to check_mesh whole
+    from scipy.spatial import ConvexHull
+
+    from grainshape.io._check import check_shell
+    from grainshape.mesh import TriangleMesh
+
+    corners = np.array([[x, y, z] for x in (0.0, 10.0) for y in (0.0, 10.0) for z in (0.0, 10.0)])
+    f = ConvexHull(corners).simplices
+    t = corners[f] - 5.0
+    f[np.einsum("ij,ij->i", t[:, 0], np.cross(t[:, 1], t[:, 2])) < 0] = f[np.einsum(
+        "ij,ij->i", t[:, 0], np.cross(t[:, 1], t[:, 2])) < 0][:, ::-1]
+    p0, p1, p2 = (int(i) for i in f[0])
+    v = np.vstack([corners, (corners[p0] + corners[p2]) / 2.0])
+    f = np.vstack([[[p0, p1, 8], [8, p1, p2], [p0, 8, p2]], f[1:]])
+    mesh = TriangleMesh(v, f, name="cube", notes=("made here",))
+    a, b = check_shell(mesh), check_mesh(mesh)
+    assert np.array_equal(a.vertices, b.vertices) and np.array_equal(a.faces, b.faces)
+    assert a.notes == b.notes == ("made here", "kept 1 zero-area sliver faces that close the "
+                                               "surface")
+    f2 = np.vstack([f, [[0, 0, 1]]])
+    c, d = check_shell(TriangleMesh(v, f2, name="cube")), check_mesh(TriangleMesh(v, f2,
+                                                                                 name="cube"))
+    assert np.array_equal(c.faces, d.faces) and c.notes == d.notes
+    assert any("removed 1 degenerate" in n for n in c.notes)
+
+
 def test_unsupported_area_agrees_with_the_rule_applied_to_every_triangle():
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components

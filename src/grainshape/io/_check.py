@@ -81,16 +81,26 @@ def _merge_vertices(v: np.ndarray, f: np.ndarray, notes: list[str]) -> tuple[np.
     return v, f
 
 
-def _clean_faces(v: np.ndarray, f: np.ndarray, notes: list[str]) -> np.ndarray:
+#: how the note of the zero-area faces kept by :func:`_clean_faces` starts
+_SLIVER_NOTE = "kept {} zero-area sliver faces that close the surface"
+
+
+def _clean_faces(v: np.ndarray, f: np.ndarray, notes: list[str], *,
+                 shell: bool = False) -> np.ndarray:
+    """The faces without degenerate (repeated-vertex, zero-area) and duplicate ones, a note for
+    each kind removed; ``shell``: ``f`` is one closed, oriented shell by construction, so that
+    zero-area faces with three distinct corners close it (removing a face opens a closed
+    surface) and the two edge counts that tell so are not needed."""
     repeated = (f[:, 0] == f[:, 1]) | (f[:, 1] == f[:, 2]) | (f[:, 0] == f[:, 2])
     diag = float(np.linalg.norm(np.ptp(v, axis=0)))
     cross = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
     zero_area = np.einsum("ij,ij->i", cross, cross) <= (_AREA_TOL * diag**2) ** 2
     sliver = zero_area & ~repeated
-    if sliver.any() and not _closed(f[~(repeated | zero_area)]) and _closed(f[~repeated]):
+    if sliver.any() and ((shell and not repeated.any()) or (
+            not _closed(f[~(repeated | zero_area)]) and _closed(f[~repeated]))):
         # Zero-area triangles with three distinct corners (slivers) that close the surface: they
         # add nothing to volume, area or inertia, and removing them would open a hole.
-        notes.append(f"kept {int(sliver.sum())} zero-area sliver faces that close the surface")
+        notes.append(_SLIVER_NOTE.format(int(sliver.sum())))
         zero_area = np.zeros_like(zero_area)
     degenerate = repeated | zero_area
     if degenerate.any():
@@ -293,9 +303,10 @@ def check_mesh(mesh: TriangleMesh) -> TriangleMesh:
 def check_shell(mesh: TriangleMesh) -> TriangleMesh:
     """:func:`check_mesh` of a mesh that is one closed, outward-oriented shell by construction
     (the implicit surface's marching tetrahedra): when merging duplicate vertices and cleaning
-    degenerate or duplicate faces change nothing and note nothing, the mesh is returned as it is
-    (what :func:`check_mesh` would return) without the edge, orientation and component passes;
-    otherwise :func:`check_mesh` runs whole."""
+    degenerate or duplicate faces change nothing, and note nothing but zero-area faces kept
+    (which close the shell), the mesh is returned as :func:`check_mesh` would return it (with
+    that note) without the edge, orientation and component passes; otherwise
+    :func:`check_mesh` runs whole."""
     v = np.asarray(mesh.vertices, dtype=np.float64)
     f = np.asarray(mesh.faces, dtype=np.int64)
     if len(v) < 4 or len(f) < 4 or not np.isfinite(v).all():
@@ -304,10 +315,12 @@ def check_shell(mesh: TriangleMesh) -> TriangleMesh:
     v2, f2 = _merge_vertices(v, f, notes)
     if notes or len(v2) != len(v):
         return check_mesh(mesh)
-    f2 = _clean_faces(v2, f2, notes)
-    if notes or len(f2) != len(f):
+    f2 = _clean_faces(v2, f2, notes, shell=True)
+    sliver = _SLIVER_NOTE.split("{}")
+    if len(f2) != len(f) or not all(n.startswith(sliver[0]) and n.endswith(sliver[1])
+                                    for n in notes):
         return check_mesh(mesh)
-    return mesh
+    return mesh.with_(notes=mesh.notes + tuple(notes)) if notes else mesh
 
 
 def _inner_shells(v, f, labels, keep: int, vols, limit: int = 20) -> list[int]:
