@@ -61,6 +61,20 @@ def test_uneven_vertex_sets_are_neither_stripped_nor_refused(i, levels):
             assert rep.surface == "star"  # a clean vertex set: the triangulation through it
 
 
+@pytest.mark.parametrize("levels", [(0, 3), (1, 4)])
+def test_implicit_surface_is_not_refused_for_holding_more_than_a_fit_that_rounds_edges(levels):
+    """stone_128's exact vertex sets: the radial fit rounds its edges off between the sparse
+    corners (38 % of the sampled surface off it, the fit's volume 11.5 % under the stone's), the
+    implicit surface holds 113 % of the fit's volume and the stone's within 2 %: it is taken,
+    the fit's volume being no bound from above (the hull of the points is)."""
+    truth = stones()[128]
+    scan = simulate_scan(truth, kind="vertices", levels=levels, noise=0.0, normals=None,
+                         rng=128)
+    mesh, rep = surface_from_scan(scan.points)
+    assert rep.surface == "implicit", rep.surface_reason
+    assert _within(_errors(mesh, truth)), _errors(mesh, truth)
+
+
 def test_density_gradient_of_50_keeps_its_sparse_side():
     truth = stones()[13]
     scan = simulate_scan(truth, noise=0.003, density_ratio=50.0, rng=13)

@@ -36,6 +36,7 @@ import numpy as np
 
 from ..errors import MeshQualityError, ParameterError, StarShapeError
 from ..mesh import TriangleMesh
+from ..geometry._hull import hull_volume
 from ._check import check_mesh, volume_centroid
 from ._gaps import unsupported_area
 from ._pointcloud import surface_from_points
@@ -48,10 +49,17 @@ SURFACES = ("auto", "star", "fit", "implicit")
 #: auto rule: the implicit surface replaces the radial fit when the fit leaves more than this
 #: share of the points off its surface (a concave grain; docs/scans.md)
 OFF_LIMIT = 0.01
-#: the implicit surface is taken only when its volume is within these shares of the radial fit's
+#: the implicit surface is taken only when its volume is at least this share of the radial fit's
 #: (the fit fills a concavity, it does not halve a grain; a hole wider than the band lets the
-#: outside into the implicit surface's inside)
-IMPLICIT_VOLUME = (0.7, 1.1)
+#: outside into the implicit surface's inside) ...
+IMPLICIT_VOLUME_FIT = 0.7
+#: ... and at most this share of the convex hull of its points (an inside that ran out past the
+#: band's edge holds more than the hull of the points; the implicit distance bulges about 2 % of
+#: the volume between sparse corners). The bound is not taken from the fit: a fit that rounds
+#: edges off between sparse points holds less than the grain (the exact vertex set of stone_128
+#: refined at levels 0 to 3: fit 11.5 % under the stone's volume, the implicit surface 0.4 % over
+#: it, 113 % of the fit's)
+IMPLICIT_VOLUME_HULL = 1.05
 #: ... and only for clouds of at least this many points (a coarse vertex set of a few hundred
 #: points is too sparse for the implicit distance: the fit, or the star mesh, describes it better)
 IMPLICIT_MIN_POINTS = 2000
@@ -428,14 +436,20 @@ def _implicit(cl, grain, spacing8, near, fit, base, reason, *, max_filled, name,
     # on the whole check_mesh when they would change or note anything
     mesh = TriangleMesh(imp.vertices, imp.faces, name=name, unit=unit, source=source,
                         notes=(note,))
-    _check_centroid_inside(mesh, where)
+    volume, centroid = volume_centroid(mesh.vertices, mesh.faces)
+    _check_centroid_inside(mesh, where, centroid)
     if fit is not None:
-        ratio = volume_centroid(mesh.vertices, mesh.faces)[0] / volume_centroid(
-            fit.vertices, fit.faces)[0]
-        if not IMPLICIT_VOLUME[0] <= ratio <= IMPLICIT_VOLUME[1]:
+        ratio = volume / volume_centroid(fit.vertices, fit.faces)[0]
+        if ratio < IMPLICIT_VOLUME_FIT:
             raise MeshQualityError(where, f"the implicit surface holds {100 * ratio:.0f}% of the "
                                           "radial fit's volume (a gap in the points let the "
                                           "outside in)")
+    ratio = volume / hull_volume(pts, where=where)
+    if ratio > IMPLICIT_VOLUME_HULL:
+        raise MeshQualityError(where, f"the implicit surface holds {100 * ratio:.0f}% of the "
+                                      "volume of the convex hull of its points (more than "
+                                      f"{100 * IMPLICIT_VOLUME_HULL:.0f}%: its inside ran out "
+                                      "beyond the points)")
     filled, largest = unsupported_area(mesh.vertices, mesh.faces, pts, cl.spacing[grain])
     _check_unseen(filled, largest, max_filled, "implicit", where, cl, floor)
     base = {**base, "filled_fraction": filled, "largest_hole_fraction": largest}
@@ -443,11 +457,11 @@ def _implicit(cl, grain, spacing8, near, fit, base, reason, *, max_filled, name,
                             outliers_removed=cl.stray_points + n_off, **base)
 
 
-def _check_centroid_inside(mesh, where):
-    """StarShapeError when the volume centroid lies outside the solid (a ring, a hook)."""
+def _check_centroid_inside(mesh, where, centroid):
+    """StarShapeError when the volume centroid (of ``mesh``, given) lies outside the solid (a
+    ring, a hook)."""
 
-    v, f = mesh.vertices, mesh.faces
-    _, c = volume_centroid(v, f)
+    v, f, c = mesh.vertices, mesh.faces, centroid
     a, b, cc = v[f[:, 0]] - c, v[f[:, 1]] - c, v[f[:, 2]] - c
     la, lb, lc = (np.linalg.norm(x, axis=1) for x in (a, b, cc))
     det = np.einsum("ij,ij->i", a, np.cross(b, cc))
