@@ -71,8 +71,8 @@ class CleanedPoints:
     debris_groups: int
     spacing: np.ndarray  # (N,) local spacing: distance of each point to its 3rd nearest neighbour
     noise: float = 0.0  # robust scale of the points' heights above their neighbours' planes
-    # (distances, indices) of each point's NEIGHBOURS_K nearest points (itself first), when the
-    # normals were estimated from them; None otherwise
+    # (distances, indices) of each point's NEIGHBOURS_K nearest points among the points kept
+    # (itself first); None for a cloud of at most _K + 1 points
     neighbours: tuple | None = None
 
 
@@ -202,48 +202,68 @@ def clean_points(points, normals=None, *, floor: str = "auto",
     n_stray = n_debris = n_groups = 0
     spacing = np.zeros(0)
     noise = 0.0
+    near = None
     if len(idx) > _K + 1:
         p = pts[idx]
-        dist, nb = cKDTree(p).query(p, k=_K + 1)
+        # one search serves the tests (8 nearest), the normals and the implicit surface (16, 17)
+        dist, nb = cKDTree(p).query(p, k=min(NEIGHBOURS_K, len(p)))
         s = dist[:, _SPACING_K]
-        stray, noise = _stray(p, s, nb[:, 1:])
+        stray, noise = _stray(p, s, nb[:, 1:_K + 1])
         n_stray = int(stray.sum())
         good = np.flatnonzero(~stray)
         # neighbour graph of the points kept (edges to stray points dropped)
         remap = np.full(len(p), -1)
         remap[good] = np.arange(len(good))
         i = np.repeat(np.arange(len(good)), _K)
-        j = remap[nb[good, 1:]].ravel()
-        d = dist[good, 1:].ravel()
+        j = remap[nb[good, 1:_K + 1]].ravel()
+        d = dist[good, 1:_K + 1].ravel()
         s_good = s[good]
         ok = (j >= 0)
         ok[ok] &= d[ok] <= _LINK_FACTOR * np.sqrt(s_good[i[ok]] * s_good[j[ok]])
         g = coo_matrix((np.ones(int(ok.sum())), (i[ok], j[ok])), shape=(len(good), len(good)))
         n_comp, lab = connected_components(g, directed=False)
         idx, spacing = idx[good], s_good
+        kept = good
         if n_comp > 1:
             sizes = np.bincount(lab)
             main = lab == int(np.argmax(sizes))
             n_debris = int((~main).sum())
             n_groups = n_comp - 1
-            idx, spacing = idx[main], spacing[main]
+            idx, spacing, kept = idx[main], spacing[main], good[main]
+        near = _kept_neighbours(p, dist, nb, kept)
     p = pts[idx]
-    near = None
     if nrm is not None:
         ln = np.linalg.norm(nrm[idx], axis=1, keepdims=True)
         good = np.isfinite(ln).all() and (ln > 0).all()
     if nrm is not None and good:
         n_out, source = nrm[idx] / ln, "file"
     else:
-        if len(p) > 1:
-            near = tuple(np.asarray(a).reshape(len(p), -1)
-                         for a in cKDTree(p).query(p, k=min(NEIGHBOURS_K, len(p))))
         n_out = estimate_normals(p, neighbours=None if near is None else near[1])
         source = "estimated"
     if len(spacing) != len(p):
         spacing = _spacing(p)
     return CleanedPoints(p, n_out, source, n_floor, n_stray, n_debris, n_groups, spacing, noise,
                          near)
+
+
+def _kept_neighbours(p, dist, nb, kept):
+    """(distances, indices) of the ``min(NEIGHBOURS_K, n)`` nearest points of the points
+    ``kept`` (indices into ``p``) among themselves, from the search ``dist, nb`` among all of
+    ``p``: renumbered, and searched again for the rows that lost a neighbour."""
+    from scipy.spatial import cKDTree
+
+    n, m = len(kept), min(NEIGHBOURS_K, len(kept))
+    if n == len(p):
+        return dist, nb
+    renumber = np.full(len(p), -1)
+    renumber[kept] = np.arange(n)
+    d, j = dist[kept][:, :m], renumber[nb[kept]][:, :m]
+    redo = np.flatnonzero((renumber[nb[kept]] < 0).any(axis=1) | (m < dist.shape[1]))
+    if len(redo):
+        q = p[kept]
+        d2, j2 = cKDTree(q).query(q[redo], k=m)
+        d[redo], j[redo] = np.reshape(d2, (len(redo), m)), np.reshape(j2, (len(redo), m))
+    return d, j
 
 
 def _spacing(p):
