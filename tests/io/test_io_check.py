@@ -151,3 +151,28 @@ def test_real_stone_with_two_components():
     s = next(s for s in stones() if s.name == "stone_106")
     assert any(n.startswith("kept the largest of 2 components") for n in s.notes)
     assert (_edge_use(s.faces) == 2).all() and _consistent(s.faces)
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_winding_number_of_a_closed_sphere_is_one_inside_zero_outside_minus_one_reversed(
+        compiled):
+    from scipy.spatial import ConvexHull
+
+    from grainshape.io._check import winding_number
+    from grainshape.sphere import fibonacci
+
+    u = np.asarray(getattr(fibonacci(400), "directions", fibonacci(400)))
+    f = ConvexHull(u).simplices
+    t = u[f]
+    out = np.einsum("ij,ij->i", t[:, 0], np.cross(t[:, 1], t[:, 2])) < 0
+    f[out] = f[out][:, ::-1]
+    rng = np.random.default_rng(5)
+    for p in rng.uniform(-0.9, 0.9, size=(5, 3)) / np.sqrt(3):
+        assert winding_number(u, f, p, compiled=compiled) == pytest.approx(1.0, abs=1e-9)
+        assert winding_number(u, f[:, ::-1], p, compiled=compiled) == pytest.approx(-1.0,
+                                                                                    abs=1e-9)
+    for p in ([2.0, 0.0, 0.0], [0.3, -1.5, 0.9]):
+        assert winding_number(u, f, p, compiled=compiled) == pytest.approx(0.0, abs=1e-9)
+    p = np.array([0.1, 0.2, -0.3])
+    assert winding_number(u, f, p) == pytest.approx(winding_number(u, f, p, compiled=False),
+                                                    abs=1e-12)

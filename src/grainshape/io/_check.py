@@ -21,8 +21,11 @@ spanning tree for orientation); nothing loops over faces in Python.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
+from .._jit import compile_loops
 from ..errors import MeshQualityError
 from ..geometry import _kernel
 from ..mesh import TriangleMesh
@@ -330,8 +333,8 @@ def _inner_shells(v, f, labels, keep: int, vols, limit: int = 20) -> list[int]:
     respect to the kept surface (sum of the signed solid angles of its triangles over 4 pi).
     """
     outer = f[labels == keep]
-    a, b, c = (v[outer[:, i]] for i in range(3))
-    lo, hi = v[np.unique(outer)].min(axis=0), v[np.unique(outer)].max(axis=0)
+    used = v[np.unique(outer)]
+    lo, hi = used.min(axis=0), used.max(axis=0)
     found = []
     for comp in np.argsort(vols)[::-1]:
         if comp == keep:
@@ -341,15 +344,56 @@ def _inner_shells(v, f, labels, keep: int, vols, limit: int = 20) -> list[int]:
         point = v[f[labels == comp][0, 0]]
         if np.any(point < lo) or np.any(point > hi):
             continue
-        pa, pb, pc = a - point, b - point, c - point
-        la, lb, lc = (np.linalg.norm(x, axis=1) for x in (pa, pb, pc))
-        det = np.einsum("ij,ij->i", pa, np.cross(pb, pc))
-        den = (la * lb * lc + np.einsum("ij,ij->i", pa, pb) * lc
-               + np.einsum("ij,ij->i", pb, pc) * la + np.einsum("ij,ij->i", pc, pa) * lb)
-        winding = float(np.sum(2.0 * np.arctan2(det, den)) / (4.0 * np.pi))
-        if abs(winding) > 0.5:
+        if abs(winding_number(v, outer, point)) > 0.5:
             found.append(int(comp))
     return found
+
+
+def _winding_loops(v, f, p):
+    """Plain loop of :func:`winding_number`, written for numba."""
+    total = 0.0
+    for t in range(f.shape[0]):
+        a0 = v[f[t, 0], 0] - p[0]
+        a1 = v[f[t, 0], 1] - p[1]
+        a2 = v[f[t, 0], 2] - p[2]
+        b0 = v[f[t, 1], 0] - p[0]
+        b1 = v[f[t, 1], 1] - p[1]
+        b2 = v[f[t, 1], 2] - p[2]
+        c0 = v[f[t, 2], 0] - p[0]
+        c1 = v[f[t, 2], 1] - p[1]
+        c2 = v[f[t, 2], 2] - p[2]
+        la = np.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+        lb = np.sqrt(b0 * b0 + b1 * b1 + b2 * b2)
+        lc = np.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
+        det = a0 * (b1 * c2 - b2 * c1) - a1 * (b0 * c2 - b2 * c0) + a2 * (b0 * c1 - b1 * c0)
+        den = (la * lb * lc + (a0 * b0 + a1 * b1 + a2 * b2) * lc
+               + (b0 * c0 + b1 * c1 + b2 * c2) * la + (c0 * a0 + c1 * a1 + c2 * a2) * lb)
+        total += 2.0 * np.arctan2(det, den)
+    return total / (4.0 * np.pi)
+
+
+@functools.lru_cache(maxsize=1)
+def _winding_compiled():
+    return compile_loops(_winding_loops)
+
+
+def winding_number(vertices, faces, point, *, compiled: bool = True) -> float:
+    """Generalized winding number of ``point`` with respect to the triangles ``faces``: the sum
+    of their signed solid angles seen from it over 4 pi (Van Oosterom and Strackee's formula):
+    1 inside a closed outward surface, 0 outside, -1 inside an inward one. One compiled pass
+    when numba is installed (``compiled=False``: the numpy expression, equal to rounding)."""
+    v = np.ascontiguousarray(vertices, dtype=np.float64)
+    f = np.ascontiguousarray(faces, dtype=np.int64)
+    p = np.ascontiguousarray(point, dtype=np.float64)
+    loops = _winding_compiled() if compiled else None
+    if loops is not None:
+        return float(loops(v, f, p))
+    a, b, c = (v[f[:, i]] - p for i in range(3))
+    la, lb, lc = (np.linalg.norm(x, axis=1) for x in (a, b, c))
+    det = np.einsum("ij,ij->i", a, np.cross(b, c))
+    den = (la * lb * lc + np.einsum("ij,ij->i", a, b) * lc + np.einsum("ij,ij->i", b, c) * la
+           + np.einsum("ij,ij->i", c, a) * lb)
+    return float(np.sum(2.0 * np.arctan2(det, den)) / (4.0 * np.pi))
 
 
 #: Phrases of the notes of :func:`check_mesh` and the readers that say part of a file was not

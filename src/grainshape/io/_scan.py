@@ -35,9 +35,9 @@ from dataclasses import asdict, dataclass, fields
 import numpy as np
 
 from ..errors import MeshQualityError, ParameterError, StarShapeError
-from ..mesh import TriangleMesh
 from ..geometry._hull import hull_volume
-from ._check import check_mesh, volume_centroid
+from ..mesh import TriangleMesh
+from ._check import check_mesh, volume_centroid, winding_number
 from ._gaps import unsupported_area
 from ._pointcloud import surface_from_points
 from ._repair import DEFAULT_MAX_FILLED, close_mesh, vertex_cloud
@@ -461,14 +461,7 @@ def _check_centroid_inside(mesh, where, centroid):
     """StarShapeError when the volume centroid (of ``mesh``, given) lies outside the solid (a
     ring, a hook)."""
 
-    v, f, c = mesh.vertices, mesh.faces, centroid
-    a, b, cc = v[f[:, 0]] - c, v[f[:, 1]] - c, v[f[:, 2]] - c
-    la, lb, lc = (np.linalg.norm(x, axis=1) for x in (a, b, cc))
-    det = np.einsum("ij,ij->i", a, np.cross(b, cc))
-    den = (la * lb * lc + np.einsum("ij,ij->i", a, b) * lc + np.einsum("ij,ij->i", b, cc) * la
-           + np.einsum("ij,ij->i", cc, a) * lb)
-    winding = float(np.sum(2.0 * np.arctan2(det, den)) / (4.0 * np.pi))
-    if winding < 0.5:
+    if winding_number(mesh.vertices, mesh.faces, centroid) < 0.5:
         raise StarShapeError(where, "the volume centroid of the reconstructed surface lies "
                                     "outside the grain (a ring or hook-shaped grain): the points "
                                     "do not describe a grain star-shaped about its centroid, and "
