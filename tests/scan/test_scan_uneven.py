@@ -75,6 +75,37 @@ def test_implicit_surface_is_not_refused_for_holding_more_than_a_fit_that_rounds
     assert _within(_errors(mesh, truth)), _errors(mesh, truth)
 
 
+def test_no_star_attempt_before_the_implicit_surface_when_the_fit_finds_no_surface(monkeypatch):
+    """stone_054's unevenly refined vertex set: its radial fit finds the centroid outside the
+    points, and the star mesh (52 % folds) is not tried before the implicit surface, which is
+    taken within the targets; with the implicit surface failing, the star mesh of a clean
+    star-shaped vertex set still rescues a set without a fit."""
+    import grainshape.io._scan as scan_module
+    from grainshape.errors import MeshQualityError
+
+    calls = []
+    real = scan_module.surface_from_points
+    monkeypatch.setattr(scan_module, "surface_from_points",
+                        lambda *a, **k: calls.append(1) or real(*a, **k))
+    truth = stones()[54]
+    scan = simulate_scan(truth, kind="vertices", levels=(1, 4), noise=0.0, normals=None, rng=54)
+    mesh, rep = surface_from_scan(scan.points)
+    assert rep.surface == "implicit" and "describes no surface" in rep.surface_reason, rep
+    assert not calls
+    assert _within(_errors(mesh, truth)), _errors(mesh, truth)
+
+    def failing(*a, **k):
+        raise MeshQualityError("<points>", "made to fail here")
+
+    truth = stones()[0]
+    scan = simulate_scan(truth, kind="vertices", levels=(0, 3), noise=0.0, normals=None, rng=0)
+    monkeypatch.setattr(scan_module, "_radial_fit", lambda cl, surface, where: (None, "none"))
+    monkeypatch.setattr(scan_module, "_implicit", failing)
+    mesh, rep = surface_from_scan(scan.points)
+    assert rep.surface == "star" and "made to fail here" in rep.surface_reason, rep
+    assert calls and _within(_errors(mesh, truth))
+
+
 def test_density_gradient_of_50_keeps_its_sparse_side():
     truth = stones()[13]
     scan = simulate_scan(truth, noise=0.003, density_ratio=50.0, rng=13)

@@ -228,7 +228,13 @@ def _surface_of_points(points, normals, *, surface, floor, max_filled, name, sou
                 debris_points_removed=cl.debris_points, components_dropped=cl.debris_groups,
                 dropped_fraction=cl.debris_points / n_in)
     fit, refusal = _radial_fit(cl, surface, where)
-    star = _clean_vertex_set(cl, fit, removed, n_in, surface, name, source, unit)
+    # with no fit (its centroid fell outside the points), the star mesh is tried only if the
+    # implicit surface fails (below): such a set is seldom a star (of 320 vertex sets of the
+    # stones, five kinds on every 4th stone and the 42 concave ones, the fit failed on stone_054's
+    # five alone, none of them a star: 25 to 52 % folds), and the attempt costs a convex hull of
+    # all the directions
+    star = None if fit is None else _clean_vertex_set(cl, fit, removed, n_in, surface, name,
+                                                      source, unit)
     if star is not None:
         return star, ScanReport(surface="star", surface_reason=(
             "a clean vertex set: the star triangulation through the points"), **{**base, "normals": ""})
@@ -256,6 +262,13 @@ def _surface_of_points(points, normals, *, surface, floor, max_filled, name, sou
             return _implicit(cl, grain, spacing8, near, fit, base, reason, max_filled=max_filled,
                              name=name, source=source, unit=unit, where=where, floor=floor)
         except (MeshQualityError, StarShapeError) as exc:
+            star = None if fit is not None else _clean_vertex_set(cl, fit, removed, n_in,
+                                                                  surface, name, source, unit)
+            if star is not None:
+                return star, ScanReport(surface="star", surface_reason=(
+                    f"a clean vertex set: the star triangulation through the points ({reason}, "
+                    f"and the implicit surface failed: {exc.problem})"),
+                    **{**base, "normals": ""})
             if fit is None or surface == "implicit":
                 raise
             failed = (f"{reason}, but the implicit surface failed ({exc.problem}): the radial "
