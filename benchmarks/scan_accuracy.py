@@ -23,7 +23,7 @@ Speed rows: S1, one 30 000-point PLY cloud (0.5 % noise, 1 % stray points, norma
 grain (load_scan + descriptors) on one core (BLAS limited to one thread), median of 5 runs;
 S2, a batch of 8 such files with load_grains, --jobs 1 and 2; S3, a 40 000-point cloud (the issue's
 target: at most 2 s on one core); S4, a 40 000-point cloud of a concave stone (implicit surface);
-S5, the 27 000-point vertex set of a concave stone (the star mesh tried, then the implicit
+S5, the 27 000-point vertex set of a concave stone (no radial fit: the implicit
 surface). S3, S4 and S5 are pinned to one core and give their cpu times beside the wall times.
 The ``concave-*`` scenarios run on the stones that are not star-shaped about their centroid
 (:func:`concave_stones`: 42 of the 132 on 2562 directions), whatever ``--every`` says; their targets
@@ -272,7 +272,7 @@ def speed_rows(folder, only_s3=False) -> list[str]:
         wall, cpu, load, rep = _pinned(measured(vertex_path))
         assert rep.surface == "implicit", rep
         out.append(_pinned_row("S5", "the 27 000-point vertex set of stone_054 refined unevenly "
-                               "(no normals; the star mesh tried, then the implicit surface) -> "
+                               "(no normals, no radial fit: the implicit surface) -> "
                                "measured grain", wall, cpu, load))
         t = []
         one = measured(paths[0])
