@@ -237,5 +237,5 @@ def test_direct_shear_in_liggghts(specimens, tmp_path):
     params = {p["name"]: p for p in _rows(out / "parameters.csv")}
     for key in ("normal_stress", "shear_box", "shear_speed", "shear_displacement", "shear_gap",
                 "servo_vel_max", "servo_kp", "servo_tolerance", "upper_wall_friction",
-                "lid_friction"):
+                "lid_friction", "shear_aspect", "shear_periodic", "shear_own_deposition"):
         assert params[key]["reason"] and params[key]["unit"]

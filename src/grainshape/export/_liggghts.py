@@ -83,15 +83,17 @@ def _pair_table(value, n_types: int) -> str:
 
 
 def deck_preamble(*, domain, n_types: int, skin: float, young: float, poisson: float,
-                  restitution, friction, rolling=None, dt: float) -> str:
+                  restitution, friction, rolling=None, dt: float,
+                  periodic_y: bool = False) -> str:
     """The opening of a grainshape LIGGGHTS script: SI units, the domain box ``domain``
     ((lo, hi) per axis, 6 values), ``n_types`` atom types, the Hertz contact law with history
     (and LIGGGHTS' ``cdt`` rolling resistance when ``rolling`` is given), the materials
     (``restitution``, ``friction``, ``rolling``: a scalar or an ``n_types`` x ``n_types``
-    table), the time step and gravity -z."""
+    table), the time step and gravity -z; ``periodic_y``: the domain is periodic in y."""
     law = "hertz tangential history" + (" rolling_friction cdt" if rolling is not None else "")
     lines = [
-        "atom_style granular", "atom_modify map array", "boundary f f f", "newton off",
+        "atom_style granular", "atom_modify map array",
+        "boundary f p f" if periodic_y else "boundary f f f", "newton off",
         "communicate single vel yes", "units si", "",
         "region domain block " + " ".join(f"{float(x)!r}" for x in domain) + " units box",
         f"create_box {n_types} domain", f"neighbor {float(skin)!r} bin", "neigh_modify delay 0",

@@ -3,8 +3,13 @@ wall, the lower half box moved sideways. One LIGGGHTS run per normal stress, in 
 ``liggghts/shear_<s>kPa/`` (``in.mechanics``, the clumps' ``templates.in`` and sphere files,
 the meshes, ``log.liggghts``, ``screen.txt``).
 
-The box, ``L = shear_box`` wide and long (atom types: 1 the grains, 2 the lower box, 3 the upper
-walls and the collar, 4 the lid):
+The box, ``W = shear_box`` wide (y) and ``L = shear_aspect W`` long (x, the shear direction),
+with side walls at y = 0 and y = W, or periodic in y (``shear_periodic``: no side walls, the
+domain's y extent is the period ``W``; LIGGGHTS' multisphere bodies cross it rigidly, checked on
+a 10-grain run); each normal stress from its own deposition (``shear_own_deposition``: the
+insertion seeds of the k-th stress are the k-th pair of primes of the run's seed) or from one
+shared (the first pair). Atom types: 1 the grains, 2 the lower box, 3 the upper walls and the
+collar, 4 the lid:
 
 * ``lower.stl``: the floor and the four walls of the lower half up to the shear plane
   ``h_split`` (half the expected bed height, ``V / (0.6 L^2) / 2``) and a rim at
@@ -16,8 +21,8 @@ walls and the collar, 4 the lid):
   that are removed once they are at rest), fixed and smooth (``upper_wall_friction``);
   ``collar.stl``: a fixed plate at that height outside the upper x = L wall, ``u_max`` long,
   over the part of the lower half that moves out from under the upper half;
-* ``lid.stl``: a rough plate ``L - 2 g`` wide (``g`` a quarter of the smallest sphere radius,
-  so that no sphere passes beside it), a ``mesh/surface/stress/servo`` wall: LIGGGHTS moves it
+* ``lid.stl``: a rough plate ``L - 2 g`` by ``W - 2 g`` (``g`` a quarter of the smallest
+  sphere radius, so that no sphere passes beside it; the whole period ``W`` when periodic), a ``mesh/surface/stress/servo`` wall: LIGGGHTS moves it
   along z so that the grains push it with ``sigma L^2`` (``ctrlPV force``, ``target_val``,
   ``vel_max``, ``kp``: velocity ``vel_max kp (F - F_target) / F_target``, at most
   ``vel_max``). A servo wall may not be moved by another fix, which is why the lower half
@@ -40,7 +45,7 @@ set force plus the weight of the grains whose centre is above the plane at the s
 shear, ``N = sigma L^2 + W_up`` (the lid's own force is noisy from one record point to the
 next; how well it follows the set force is ``lid_force_error``, the median relative
 deviation); ``tau = T / A`` and ``sigma_n = N / A`` over the shrinking contact area
-``A = L (L - u)``. Checks kept: ``force_balance_x`` (median of the x forces' sum over the
+``A = W (L - u)``. Checks kept: ``force_balance_x`` (median of the x forces' sum over the
 shear force) and ``lost_grains``.
 """
 
@@ -82,24 +87,30 @@ _CHUNK_TIME = 0.05
 
 
 def shear_geometry(grains, params, reach: float, r_min: float) -> dict:
-    """The box of the test (m): width ``L``, shear plane ``h_split``, insertion height, the
-    top of the upper walls, the lid's inset ``g``, the domain."""
-    L = float(params["shear_box"].value)
+    """The box of the test (m): length ``L`` (along the shear, x) and width ``W`` (y), the
+    shear plane ``h_split``, insertion height, the top of the upper walls, the lid's inset
+    ``g``, whether y is periodic, the domain."""
+    W = float(params["shear_box"].value)
+    L = W * float(params["shear_aspect"].value) if "shear_aspect" in params else W
+    periodic = bool(params["shear_periodic"].value) if "shear_periodic" in params else False
     vol = float(np.sum(grains.mass_kg)) / grains.density
-    h_bed = vol / (0.6 * L * L)
+    h_bed = vol / (0.6 * L * W)
     h_split = 0.5 * h_bed
     gap = float(params["shear_gap"].value)
     n = grains.n
-    h_ins = max(2.5 * reach, n * (4.0 / 3.0) * math.pi * reach ** 3 / (0.3 * L * L)) + reach
+    h_ins = max(2.5 * reach, n * (4.0 / 3.0) * math.pi * reach ** 3 / (0.3 * L * W)) + reach
     top = h_ins + 2 * reach
     # the upper walls reach twice the expected bed height (the deposition is held by plane
     # walls at the same places, removed at rest), at least three grains above it
     wall_top = max(2.0 * h_bed, h_bed + 6 * reach)
     u_max = float(params["shear_displacement"].value) * L
     eps = 0.01 * reach
-    return {"L": L, "h_split": h_split, "gap": gap, "eps": eps, "h_bed_expected": h_bed, "insertion_height": h_ins,
+    # periodic in y: the domain's y extent is the period, the box's width
+    ylo, yhi = (0.0, W) if periodic else (-eps - reach, W + reach + eps)
+    return {"L": L, "W": W, "periodic_y": periodic, "h_split": h_split, "gap": gap,
+            "eps": eps, "h_bed_expected": h_bed, "insertion_height": h_ins,
             "wall_top": wall_top, "lid_gap": 0.25 * r_min, "u_max": u_max,
-            "domain": (-eps - reach - u_max, L + u_max + reach + eps, -eps - reach, L + reach + eps,
+            "domain": (-eps - reach - u_max, L + u_max + reach + eps, ylo, yhi,
                        -eps - reach, top + 2 * reach)}
 
 
@@ -137,24 +148,27 @@ def _facets(name: str, rects, cell: float) -> list:
 
 def write_shear_meshes(folder: Path, geo: dict) -> None:
     """``lower.stl``, ``collar.stl``, ``upper.stl`` and ``lid.stl`` (at z = 0; the script
-    moves it above the grains at rest)."""
-    L, hs, top, g = geo["L"], geo["h_split"], geo["wall_top"], geo["lid_gap"]
+    moves it above the grains at rest). Periodic in y: no walls at y = 0 and y = W, the
+    floor, the x walls and the lid span the period."""
+    L, W, hs, top, g = geo["L"], geo["W"], geo["h_split"], geo["wall_top"], geo["lid_gap"]
+    periodic = geo.get("periodic_y", False)
     hu = hs + geo["gap"]
-    cell = L / 6
+    cell = min(L, W) / 6
     X, Y, Z = np.eye(3)
     u = geo["u_max"] + geo["lid_gap"]
+    ywalls = [] if periodic else [((0, 0, 0), L * X, hs * Z), ((0, W, 0), L * X, hs * Z)]
     _rectangles_stl(folder / "lower.stl", "lower", [
-        ((0, 0, 0), L * X, L * Y),
-        ((0, 0, 0), L * Y, hs * Z), ((L, 0, 0), L * Y, hs * Z),
-        ((0, 0, 0), L * X, hs * Z), ((0, L, 0), L * X, hs * Z),
-        ((-u, 0, hs), u * X, L * Y)], cell)
-    _rectangles_stl(folder / "collar.stl", "collar", [((L, 0, hu), u * X, L * Y)], cell)
+        ((0, 0, 0), L * X, W * Y),
+        ((0, 0, 0), W * Y, hs * Z), ((L, 0, 0), W * Y, hs * Z), *ywalls,
+        ((-u, 0, hs), u * X, W * Y)], cell)
+    _rectangles_stl(folder / "collar.stl", "collar", [((L, 0, hu), u * X, W * Y)], cell)
     h = top - hu
+    ywalls = [] if periodic else [((0, 0, hu), L * X, h * Z), ((0, W, hu), L * X, h * Z)]
     _rectangles_stl(folder / "upper.stl", "upper", [
-        ((0, 0, hu), L * Y, h * Z), ((L, 0, hu), L * Y, h * Z),
-        ((0, 0, hu), L * X, h * Z), ((0, L, hu), L * X, h * Z)], cell)
-    _rectangles_stl(folder / "lid.stl", "lid", [((g, g, 0), (L - 2 * g) * X,
-                                                  (L - 2 * g) * Y)], cell)
+        ((0, 0, hu), W * Y, h * Z), ((L, 0, hu), W * Y, h * Z), *ywalls], cell)
+    gy = 0.0 if periodic else g
+    _rectangles_stl(folder / "lid.stl", "lid", [((g, gy, 0), (L - 2 * g) * X,
+                                                  (W - 2 * gy) * Y)], cell)
 
 
 def _fail(what: str) -> str:
@@ -170,9 +184,7 @@ fix wbox all {law} mesh n_meshes 3 meshes lower upper collar
 # walls at the same places double the wall stiffness there, not its friction coefficient)
 fix pxlo all {law} primitive type 2 xplane 0.0
 fix pxhi all {law} primitive type 2 xplane {L!r}
-fix pylo all {law} primitive type 2 yplane 0.0
-fix pyhi all {law} primitive type 2 yplane {L!r}
-compute zmax all reduce max z
+{ywalls}compute zmax all reduce max z
 """
 
 _SETTLE = ("unfix ins\nthermo_style custom step atoms c_ke c_zmax\nrun {fall}\n"
@@ -184,14 +196,12 @@ _LID = """\
 # the servo lid, a sphere radius above the highest grain, brought down to the normal stress
 variable zlid equal c_zmax+{lid_above!r}
 fix lid all mesh/surface/stress/servo file lid.stl type 4 move 0.0 0.0 ${{zlid}} &
-    com {c!r} {c!r} ${{zlid}} ctrlPV force axis 0.0 0.0 1.0 target_val {target!r} &
+    com {cx!r} {cy!r} ${{zlid}} ctrlPV force axis 0.0 0.0 1.0 target_val {target!r} &
     vel_max {vel_max!r} kp {kp!r}
 # LIGGGHTS takes one mesh wall fix: the box's is replaced by one of the box and the lid
 unfix pxlo
 unfix pxhi
-unfix pylo
-unfix pyhi
-unfix wbox
+{unfix_y}unfix wbox
 fix wall all {law} mesh n_meshes 4 meshes lower upper collar lid
 variable fzl equal f_lid[3]
 variable zl equal f_lid[9]
@@ -235,11 +245,12 @@ def shear_script(sigma: float, p: dict, grains, geo: dict, *, n: int, seeds,
                  r_min: float, r_max: float, dt: float, ke_stop: float,
                  max_time: float) -> tuple[str, dict]:
     """The script of one normal stress (``p``: parameter values by name) and its settings."""
-    L = geo["L"]
+    L, W = geo["L"], geo["W"]
+    periodic = geo.get("periodic_y", False)
     chunk = max(1, int(round(_CHUNK_TIME / dt)))
     chunks = int(math.ceil(max_time / _CHUNK_TIME))
     fall = int(math.ceil(math.sqrt(2 * geo["insertion_height"] / 9.81) / dt))
-    force = float(sigma) * L * L
+    force = float(sigma) * L * W
     speed = float(p["shear_speed"])
     shear_steps = int(math.ceil(geo["u_max"] / speed / dt))
     record = max(1, int(round(geo["u_max"] / 400 / speed / dt)))       # 400 points a curve
@@ -249,18 +260,23 @@ def shear_script(sigma: float, p: dict, grains, geo: dict, *, n: int, seeds,
     u, lid = float(p["upper_wall_friction"]), float(p["lid_friction"])
     friction = [[g, w, u, lid], [w, w, u, lid], [u, u, u, lid], [lid, lid, lid, lid]]
     eps = geo["eps"]
-    region = f"block {eps!r} {L - eps!r} {eps!r} {L - eps!r} {eps!r} {geo['insertion_height']!r}"
+    region = (f"block {eps!r} {L - eps!r} {eps!r} {W - eps!r} {eps!r} "
+              f"{geo['insertion_height']!r}")
+    ywalls = "" if periodic else (f"fix pylo all {law} primitive type 2 yplane 0.0\n"
+                                  f"fix pyhi all {law} primitive type 2 yplane {W!r}\n")
+    unfix_y = "" if periodic else "unfix pylo\nunfix pyhi\n"
     text = (_HEAD.format(sigma=float(sigma))
-            + deck_preamble(domain=geo["domain"], n_types=4, skin=0.5 * r_min,
-                            young=p["young"], poisson=p["poisson"],
+            + deck_preamble(domain=geo["domain"], n_types=4, periodic_y=periodic,
+                            skin=0.5 * r_min, young=p["young"], poisson=p["poisson"],
                             restitution=p["restitution"], friction=friction,
                             rolling=float(p["rolling_friction"]), dt=dt)
-            + _BOX.format(law=law, L=L)
+            + _BOX.format(law=law, L=L, ywalls=ywalls)
             + deck_insertion(n=n, seed_pdd=seeds[0], seed_ins=seeds[1], region=region,
                              thermo=max(1000, chunk), record=chunk)
             + _SETTLE.format(fall=fall, chunk=chunk, chunks=chunks, ke_stop=ke_stop,
                              max_time=max_time)
-            + _LID.format(lid_above=r_max, c=0.5 * L, target=-force, force=force,
+            + _LID.format(lid_above=r_max, cx=0.5 * L, cy=0.5 * W, unfix_y=unfix_y,
+                          target=-force, force=force,
                           vel_max=float(p["servo_vel_max"]), kp=float(p["servo_kp"]), law=law,
                           chunk=chunk, chunks=chunks, tol=float(p["servo_tolerance"]),
                           max_time=max_time, fmt=DUMP_FORMAT)
@@ -284,10 +300,10 @@ def read_shear_record(path: Path) -> np.ndarray:
 
 def _curve(rows, info, geo, w_up, speed, dt) -> dict:
     """The shear curve of one record (see the module documentation)."""
-    L = geo["L"]
+    L, W = geo["L"], geo["W"]
     steps = rows[:, 0]
     u = speed * (steps - steps[0]) * dt
-    area = L * (L - u)
+    area = W * (L - u)
     c = {k: rows[:, i] for i, k in enumerate(RECORD_COLUMNS)}
     t_force = c["fx_upper"] + c["fx_lid"]
     lid = c["fz_lid"]
@@ -314,9 +330,14 @@ def run_liggghts_shear(grains, params: dict, folder: Path, *, seed: int,
     exe = liggghts_exe(test, grains)
     p = {k: v.value for k, v in params.items()}
     cs = _clumps(grains, float(p["clump_error"]))
-    primes = liggghts_primes(2, start=32452843 + 1000 * (int(seed) % 100000))
+    # one pair of insertion seeds per normal stress (its own deposition), or the first pair
+    # for every stress (one deposition shared)
+    stresses = list(p["normal_stress"])
+    primes = liggghts_primes(2 * len(stresses), start=32452843 + 1000 * (int(seed) % 100000))
+    own = bool(p.get("shear_own_deposition", 0))
     curves, settings = [], {}
-    for sigma in p["normal_stress"]:
+    for i, sigma in enumerate(stresses):
+        seeds = primes[2 * i:2 * i + 2] if own else primes[:2]
         sub = folder / f"shear_{float(sigma) / 1e3:g}kPa"
         sub.mkdir(parents=True, exist_ok=True)
         local, reach, r_min = _write_templates(cs, sub)
@@ -325,7 +346,7 @@ def run_liggghts_shear(grains, params: dict, folder: Path, *, seed: int,
         write_shear_meshes(sub, geo)
         dt = rayleigh_dt(params, grains, r_min)
         ke_stop = float(p["ke_stop"]) * float(np.sum(grains.mass_kg)) * 9.81 * grains.d50
-        text, info = shear_script(float(sigma), p, grains, geo, n=grains.n, seeds=primes,
+        text, info = shear_script(float(sigma), p, grains, geo, n=grains.n, seeds=seeds,
                                   r_min=r_min, r_max=r_max, dt=dt, ke_stop=ke_stop,
                                   max_time=_MAX_TIME)
         log = run_deck(exe, sub, text, test, grains, timeout)
@@ -355,7 +376,8 @@ def run_liggghts_shear(grains, params: dict, folder: Path, *, seed: int,
         end = _read_dump(sub / "shear_end.dump")
         lost = grains.n - len(np.unique(end[:, 1]))
         curve = _curve(rows, info, geo, w_up, float(p["shear_speed"]), dt)
-        curve.update(lost_grains=int(lost), **{k: v for k, v in info.items() if k != "sigma"})
+        curve.update(lost_grains=int(lost), insertion_seeds=[int(x) for x in seeds],
+                     **{k: v for k, v in info.items() if k != "sigma"})
         curves.append(curve)
         settings = {k: (list(v) if isinstance(v, tuple) else v) for k, v in geo.items()}
     return {"engine": "liggghts", "curves": curves, **settings,

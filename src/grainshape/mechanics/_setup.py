@@ -182,6 +182,13 @@ def default_parameters(test: str, engine: str, grains: SpecimenGrains) -> dict:
         ]
     if engine == "liggghts" and test == "shear":
         p += [
+            Parameter("shear_aspect", 1.0, "-", "the box's length along the shear (x) over "
+                      "its width shear_box (y): a square box"),
+            Parameter("shear_periodic", 0, "-", "1: periodic in y (no side walls, the width "
+                      "the period); 0: side walls"),
+            Parameter("shear_own_deposition", 0, "-", "1: each normal stress its own "
+                      "deposition (other insertion seeds); 0: one deposition (the same "
+                      "seeds) for every stress"),
             Parameter("shear_gap", 0.2 * grains.d50, "m", "the opening between the lower and "
                       "the upper half box, 0.2 d50: no grain passes it (the smallest sieve "
                       "size is 0.63 d50), and a grain straddling the shear plane at a wall is "
@@ -288,7 +295,8 @@ _RANGES = (("friction", 0.0, np.inf, True), ("wall_friction", 0.0, np.inf, True)
            ("shear_speed", 0.0, np.inf, False), ("shear_displacement", 0.0, 0.5, False),
            ("servo_vel_max", 0.0, np.inf, False), ("servo_kp", 0.0, np.inf, False),
            ("servo_tolerance", 0.0, 1.0, False), ("shear_gap", 0.0, np.inf, True),
-           ("upper_wall_friction", 0.0, np.inf, True), ("lid_friction", 0.0, np.inf, True))
+           ("upper_wall_friction", 0.0, np.inf, True), ("lid_friction", 0.0, np.inf, True),
+           ("shear_periodic", 0, 1, True), ("shear_aspect", 0.0, np.inf, False), ("shear_own_deposition", 0, 1, True))
 
 
 #: Why an engine does not run a test.
