@@ -201,12 +201,15 @@ def test_engine_crash_and_no_rest_are_errors(specimens, tmp_path, monkeypatch):
 @pytest.mark.liggghts
 @needs_liggghts
 def test_direct_shear_in_liggghts(specimens, tmp_path):
-    """40 real grains in a box 0.2 m wide (2.1 d_max), sheared by 0.08 L at 10 and 20 kPa: the
-    servo lid holds its force, the box's x forces balance, the record is complete. The
-    plumbing, not a friction angle: a bed under two grains high is dominated by its box (at
-    this size spheres measured a higher peak than the stones: 29.5 against 26.1 degrees); the
-    study's box is 5 sieve sizes wide (docs/dem.md, section 11)."""
-    small = {**QUICK, "shear_box": 0.2, "shear_displacement": 0.08,
+    """40 real grains in a box periodic in y with one deposition per stress (the defaults)
+    0.2 m wide and long (2.1 d_max: shear_aspect 1, a period twice the longest grain), sheared
+    by 0.08 L at 10 and 20 kPa: the servo lid holds its force, the box's x forces balance, no
+    grain is lost, the record is complete. The plumbing, not a friction angle: a bed two
+    grains high is dominated by its box. Periods under 1.5 d_max failed here (0.14 m: the
+    servo did not reach its force within 8 s; 0.12 m by 0.24 m: the lid stopped at one height
+    while its force rose to 3 times the target); the study's box is 0.22 by 0.44 m for grains
+    up to 0.14 m (docs/dem.md, section 11)."""
+    small = {**QUICK, "shear_box": 0.2, "shear_aspect": 1.0, "shear_displacement": 0.08,
              "normal_stress": (10e3, 20e3)}
     out = tmp_path / "shear"
     r = run_test(specimens["real40"], test="shear", engine="liggghts", seed=0, output=out,

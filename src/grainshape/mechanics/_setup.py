@@ -131,6 +131,27 @@ def read_specimen(folder, *, engine: str = "", test: str = "") -> SpecimenGrains
                           density=density, d_max=span, d50=d50, sieve_max=sieve_max)
 
 
+def _shear_box(engine: str, grains: SpecimenGrains) -> Parameter:
+    """The shear box's width: LIGGGHTS' periodic box twice as long as wide on the footprint of
+    a square box 5 sieve sizes wide; LMGC90's square box 5 sieve sizes wide."""
+    size, what = ((grains.sieve_max, "largest sieve size (properties.csv sieve_size; 0.063 m "
+                   "for 31.5/63 ballast)") if grains.sieve_max else
+                  (grains.d_max, "longest grain dimension d_max (properties.csv has no "
+                   "sieve_size)"))
+    if engine == "liggghts":
+        return Parameter("shear_box", round(5.0 * size / math.sqrt(2.0), 4), "m",
+                         f"width (y, the period) 5 / sqrt(2) times the {what}, to 0.1 mm: with "
+                         "shear_aspect 2 the box has the footprint of a square box 5 sieve "
+                         "sizes wide (0.315 m for 31.5/63, the 300 mm boxes of ballast direct "
+                         "shear tests), so that 300 grains make a bed of each half 2.7 d50 "
+                         "high; 5 longest grain dimensions d_max would leave them a bed under "
+                         "two grains high")
+    return Parameter("shear_box", 5.0 * size, "m",
+                     f"width and length 5 times the {what}: 0.315 m for 31.5/63 ballast, the "
+                     "300 mm boxes of ballast direct shear tests; 5 longest grain dimensions "
+                     "d_max would leave 300 grains a bed under two grains high")
+
+
 def default_parameters(test: str, engine: str, grains: SpecimenGrains) -> dict:
     """Every parameter of a run with its reason (``name -> Parameter``)."""
     d = grains.d_max
@@ -168,13 +189,7 @@ def default_parameters(test: str, engine: str, grains: SpecimenGrains) -> dict:
             Parameter("normal_stress", (10e3, 30e3), "Pa", "two normal stresses, as ballast "
                       "under a sleeper at low confinement (10-30 kPa) in large direct shear "
                       "boxes"),
-            Parameter("shear_box", 5.0 * (grains.sieve_max or d), "m",
-                      "width and length 5 times the largest sieve size of the grains "
-                      "(properties.csv sieve_size; the size standards grade ballast by, e.g. "
-                      "0.315 m for 31.5/63 ballast, the 300 mm boxes of ballast direct shear "
-                      "tests); 5 times the longest grain dimension d_max instead would leave "
-                      "300 grains a bed under two grains high" if grains.sieve_max else
-                      "width and length 5 d_max (properties.csv has no sieve_size)"),
+            _shear_box(engine, grains),
             Parameter("shear_displacement", 0.15, "-", "final shear displacement over the box "
                       "length: past the peak, into the residual state"),
             Parameter("shear_speed", 0.05, "m/s", "quasi-static: a grain moves 1/20 of its "
@@ -182,13 +197,21 @@ def default_parameters(test: str, engine: str, grains: SpecimenGrains) -> dict:
         ]
     if engine == "liggghts" and test == "shear":
         p += [
-            Parameter("shear_aspect", 1.0, "-", "the box's length along the shear (x) over "
-                      "its width shear_box (y): a square box"),
-            Parameter("shear_periodic", 0, "-", "1: periodic in y (no side walls, the width "
-                      "the period); 0: side walls"),
-            Parameter("shear_own_deposition", 0, "-", "1: each normal stress its own "
-                      "deposition (other insertion seeds); 0: one deposition (the same "
-                      "seeds) for every stress"),
+            Parameter("shear_aspect", 2.0, "-", "the box's length along the shear (x) over "
+                      "its width (y): twice as long as wide, so that the box's ends, where "
+                      "grains straddling the shear plane jam between the lower box and the "
+                      "upper walls' edges, act on half as much plane per unit of area as in "
+                      "a square box of the same footprint (docs/dem.md section 11: spheres "
+                      "measured 41.6 degrees in the square box with side walls)"),
+            Parameter("shear_periodic", 1, "-", "1: periodic in y, no side walls (the width "
+                      "is the period): the box is only 1.6 to 2 longest grain dimensions "
+                      "wide, and walls there would order the packing across most of it; "
+                      "0: side walls at y = 0 and y = W"),
+            Parameter("shear_own_deposition", 1, "-", "1: each normal stress from its own "
+                      "deposition (its own insertion seeds), so that the mean over the "
+                      "stresses averages two fabrics (with one deposition shared the two "
+                      "stresses' peaks were correlated: 44.1 and 41.6 degrees for the real "
+                      "stones' seed 0); 0: one deposition for every stress"),
             Parameter("shear_gap", 0.2 * grains.d50, "m", "the opening between the lower and "
                       "the upper half box, 0.2 d50: no grain passes it (the smallest sieve "
                       "size is 0.63 d50), and a grain straddling the shear plane at a wall is "
