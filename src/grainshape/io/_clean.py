@@ -257,8 +257,9 @@ def _kept_neighbours(p, dist, nb, kept):
         return dist, nb
     renumber = np.full(len(p), -1)
     renumber[kept] = np.arange(n)
-    d, j = dist[kept][:, :m], renumber[nb[kept]][:, :m]
-    redo = np.flatnonzero((renumber[nb[kept]] < 0).any(axis=1) | (m < dist.shape[1]))
+    rows = renumber[nb[kept]]
+    d, j = dist[kept][:, :m], rows[:, :m]
+    redo = np.flatnonzero((rows < 0).any(axis=1) | (m < dist.shape[1]))
     if len(redo):
         q = p[kept]
         d2, j2 = cKDTree(q).query(q[redo], k=m)

@@ -236,8 +236,7 @@ def _surface_of_points(points, normals, *, surface, floor, max_filled, name, sou
     star = None if fit is None else _clean_vertex_set(cl, fit, removed, n_in, surface, name,
                                                       source, unit)
     if star is not None:
-        return star, ScanReport(surface="star", surface_reason=(
-            "a clean vertex set: the star triangulation through the points"), **{**base, "normals": ""})
+        return _star_result(star, base)
     off = 0.0 if fit is None else _off_surface_share(cl, fit)
     grain = None
     few = fit is not None and surface == "auto" and len(cl.points) < IMPLICIT_MIN_POINTS
@@ -265,10 +264,8 @@ def _surface_of_points(points, normals, *, surface, floor, max_filled, name, sou
             star = None if fit is not None else _clean_vertex_set(cl, fit, removed, n_in,
                                                                   surface, name, source, unit)
             if star is not None:
-                return star, ScanReport(surface="star", surface_reason=(
-                    f"a clean vertex set: the star triangulation through the points ({reason}, "
-                    f"and the implicit surface failed: {exc.problem})"),
-                    **{**base, "normals": ""})
+                return _star_result(star, base, f"{reason}, and the implicit surface failed: "
+                                                f"{exc.problem}")
             if fit is None or surface == "implicit":
                 raise
             failed = (f"{reason}, but the implicit surface failed ({exc.problem}): the radial "
@@ -349,6 +346,13 @@ def _radial_fit(cl, surface, where):
         if surface == "fit":
             raise
         return None, exc.problem if hasattr(exc, "problem") else str(exc)
+
+
+def _star_result(star, base, why=""):
+    """The star mesh of a clean vertex set and its report (``why``: what came before it)."""
+    reason = "a clean vertex set: the star triangulation through the points"
+    return star, ScanReport(surface="star", surface_reason=f"{reason} ({why})" if why else reason,
+                            **{**base, "normals": ""})
 
 
 def _clean_vertex_set(cl, fit, removed, n_in, surface, name, source, unit):
