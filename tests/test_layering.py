@@ -21,7 +21,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "src" / "grainshape"
 #: package's own __init__, which exposes the version, errors and the mesh class).
 LAYERS: tuple[tuple[str, ...], ...] = (
     ("", "_version", "errors", "mesh", "units", "_params", "_files", "_result_files", "_defaults",
-     "_config", "_jit", "parallel"),
+     "_config", "_jit", "_kstest", "parallel"),
     ("sphere", "geometry"),
     ("io", "datasets"),
     ("scan",),

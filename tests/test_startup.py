@@ -46,3 +46,14 @@ def test_generate_loads_neither_scipy_stats_nor_tqdm(tmp_path):
         loaded = _loaded(code, str(model), str(out))
         assert loaded <= allowed, (preset, loaded)
         assert (out / "properties.csv").is_file()
+
+
+def test_analyze_of_the_embedded_stones_loads_no_scipy_stats(tmp_path):
+    """``grainshape analyze --embedded``: the KS tests of its reconstruction study are
+    grainshape's own (grainshape._kstest), so scipy.stats (about 0.5 s of import) is not
+    loaded; Embree and numba are its kernels."""
+    code = ("from grainshape.cli import main\n"
+            "assert main(['analyze', '--embedded', '--output', sys.argv[1], '--quiet']) == 0")
+    loaded = _loaded(code, str(tmp_path / "out"))
+    assert "scipy.stats" not in loaded and "matplotlib" not in loaded, loaded
+    assert (tmp_path / "out" / "reconstruction.csv").is_file()

@@ -37,7 +37,9 @@ def test_ks_table_matches_scipy():
     assert isinstance(table, KSTable) and table.descriptors == DEFAULT_DESCRIPTORS
     for row in table:
         ref = stats.ks_2samp(real[row.descriptor], other[row.descriptor])
-        assert row.statistic == ref.statistic and row.pvalue == ref.pvalue
+        # the statistic bit for bit; the exact p-value by another recursion (grainshape._kstest)
+        assert row.statistic == ref.statistic
+        assert row.pvalue == pytest.approx(ref.pvalue, rel=1e-12)
         assert (row.n_real, row.n_other) == (80, 300)
         assert row.real_median == np.median(real[row.descriptor])
     assert table.mean_statistic == pytest.approx(np.mean([r.statistic for r in table]))

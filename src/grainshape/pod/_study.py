@@ -77,7 +77,7 @@ class ReconstructionStudy:
     ks_statistic, ks_pvalue : dict
         ``{reference: {descriptor: (T,) array}}`` for the references ``"radial"`` (radial meshes of
         the full radii) and ``"original"`` (exact properties of the original meshes): two-sample
-        KS statistic and p-value (``scipy.stats.ks_2samp``) of rebuilt against real grains.
+        KS statistic and p-value (:func:`grainshape._kstest.ks_2samp`, scipy's to a few ulps) of rebuilt against real grains.
     relative_error : dict
         ``{reference: {"volume_median", "volume_max", "area_median", "area_max": (T,) array}}``:
         median and maximum over grains of ``|rebuilt - real| / real``.
@@ -244,12 +244,11 @@ class ReconstructionStudy:
 
 
 def _ks(a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
-    from scipy.stats import ks_2samp
-
     if np.array_equal(np.sort(a), np.sort(b)):
-        return 0.0, 1.0  # identical samples (scipy agrees; skip its exact-mode work)
-    res = ks_2samp(a, b)
-    return float(res.statistic), float(res.pvalue)
+        return 0.0, 1.0  # identical samples
+    from .._kstest import ks_2samp  # compiles or loads its numba loop: only when used
+
+    return ks_2samp(a, b)
 
 
 def _relative(rebuilt: np.ndarray, real: np.ndarray) -> np.ndarray:

@@ -2,8 +2,9 @@
 
 The paper validates generated sets by two-sample Kolmogorov-Smirnov tests of their surface,
 volume and mean-radius distributions against the real grains (its Tables 1 and 2 report the
-p-values). :func:`ks_table` does this for any descriptors with :func:`scipy.stats.ks_2samp`
-(two-sided, ``method="auto"``: exact for small samples, asymptotic otherwise). A high p-value means
+p-values). :func:`ks_table` does this for any descriptors with :func:`grainshape._kstest.ks_2samp`
+(two-sided; the exact p-value for samples of up to 10,000 values, as ``scipy.stats.ks_2samp``'s
+``method="auto"``, scipy's asymptotic one beyond). A high p-value means
 the test finds no difference; with 132 real grains the test cannot see differences smaller than
 about ``1.36 / sqrt(132) = 0.12`` in CDF, whatever the size of the generated set.
 
@@ -86,7 +87,7 @@ class KSRow:
     statistic : float
         Largest distance between the two empirical CDFs, in ``[0, 1]``.
     pvalue : float
-        Two-sided p-value (:func:`scipy.stats.ks_2samp`).
+        Two-sided p-value (:func:`grainshape._kstest.ks_2samp`).
     n_real, n_other : int
         Finite values compared.
     real_median, other_median : float
@@ -199,7 +200,7 @@ def ks_table(real: Mapping[str, np.ndarray], other: Mapping[str, np.ndarray], *,
     ParameterError
         A descriptor missing from one of the sets, fewer than 2 finite values, no descriptors.
     """
-    from scipy import stats
+    from .._kstest import ks_2samp
 
     if descriptors is None:
         descriptors = default_descriptors()
@@ -216,8 +217,8 @@ def ks_table(real: Mapping[str, np.ndarray], other: Mapping[str, np.ndarray], *,
                                      f"{sorted(table)})")
         a = _sample(real[name], f"real[{name!r}]", getattr(real, "source", ""), name)
         b = _sample(other[name], f"other[{name!r}]", getattr(other, "source", ""), name)
-        res = stats.ks_2samp(a, b)
-        rows.append(KSRow(name, float(res.statistic), float(res.pvalue), int(a.size), int(b.size),
+        statistic, pvalue = ks_2samp(a, b)
+        rows.append(KSRow(name, statistic, pvalue, int(a.size), int(b.size),
                           float(np.median(a)), float(np.median(b))))
     return KSTable(tuple(rows), label)
 

@@ -187,7 +187,7 @@ def select_generator(dataset, *, candidates: Sequence[dict] = AUTO_CANDIDATES, f
                    np.sort(np.concatenate([part[j] for j in range(folds) if j != f])))
                   for f in range(folds)]
     seeds = g.integers(0, 2**32, size=(len(candidates), repeats * folds))
-    from scipy.stats import ks_2samp
+    from .._kstest import ks_statistic
 
     def fit(train, opts):
         sub = SimpleNamespace(radii=radii[train], directions=dataset.directions,
@@ -209,7 +209,7 @@ def select_generator(dataset, *, candidates: Sequence[dict] = AUTO_CANDIDATES, f
             k = int(getattr(gen, "n_modes_", None) or gen.n_modes)
             sample = gen.sample(n_generated, int(seeds[ci, f]))
             table = _measure(np.asarray(sample.radii), dataset.directions, names, angular)
-            ds = {d: ks_2samp(ref[d][test][np.isfinite(ref[d][test])], table[d]).statistic
+            ds = {d: ks_statistic(ref[d][test][np.isfinite(ref[d][test])], table[d])
                   for d in table}
             d_worst = max(ds, key=ds.get)
             per_fold.append(float(ds[d_worst]))
@@ -225,8 +225,8 @@ def select_generator(dataset, *, candidates: Sequence[dict] = AUTO_CANDIDATES, f
             draws = []
             for _ in range(_ORACLE_DRAWS):
                 pick = og.choice(train, n_generated)
-                draws.append(max(ks_2samp(ref[d][test][np.isfinite(ref[d][test])],
-                                          ref[d][pick][np.isfinite(ref[d][pick])]).statistic
+                draws.append(max(ks_statistic(ref[d][test][np.isfinite(ref[d][test])],
+                                              ref[d][pick][np.isfinite(ref[d][pick])])
                                  for d in names_))
             per_fold.append(float(np.median(draws)))
         return per_fold

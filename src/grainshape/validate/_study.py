@@ -25,7 +25,6 @@ variants are asked for.
 
 from __future__ import annotations
 
-import warnings
 import zlib
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import replace
@@ -355,16 +354,12 @@ def _heldout_check(real: _RealGrains, copula: str, marginal: str, options: dict,
     # the oracle: a perfect generator of the training grains, their own values drawn with
     # replacement into a set of the generated set's size (validate._select scores the same)
     oracle = np.sort(np.random.default_rng(real.seed("held-out oracle", size)).choice(train, size))
-    with warnings.catch_warnings():
-        # a set drawn with replacement has ties: scipy then takes the asymptotic p-value
-        warnings.filterwarnings("ignore", "ks_2samp: Exact calculation unsuccessful",
-                                RuntimeWarning)
-        oracle_radial = ks_table(real_test, {k: v[oracle] for k, v in pick.items()},
-                                 descriptors=d,
-                                 label=f"held-out: oracle {size} vs {n_test} test grains")
-        oracle_exact = _exact_vs(real, test, {k: np.asarray(real.props[k], float)[oracle]
-                                              for k in real.exact_descriptors},
-                                 size, n_test, what="oracle")
+    oracle_radial = ks_table(real_test, {k: v[oracle] for k, v in pick.items()},
+                             descriptors=d,
+                             label=f"held-out: oracle {size} vs {n_test} test grains")
+    oracle_exact = _exact_vs(real, test, {k: np.asarray(real.props[k], float)[oracle]
+                                          for k in real.exact_descriptors},
+                             size, n_test, what="oracle")
     return HeldoutCheck(
         n_train=len(train), n_test=n_test, n_generated=size,
         vs_test=ks_table(real_test, table, descriptors=d,
