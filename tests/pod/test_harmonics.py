@@ -124,6 +124,15 @@ def test_pod_beats_harmonics_on_its_training_grains(comparison):
     assert np.all(np.diff(cmp.heldout_pod_error) <= 1e-15)
 
 
+def test_a_lower_degree_is_the_first_columns_of_a_higher_one_bit_for_bit(fine):
+    """harmonics_comparison computes the basis once at its highest degree and gives each
+    degree its first (L + 1)^2 columns: the same numbers as the basis of that degree alone."""
+    top = real_spherical_harmonics(fine, 12)
+    for degree in (0, 1, 5, 11, 12):
+        np.testing.assert_array_equal(real_spherical_harmonics(fine, degree),
+                                      top[:, :(degree + 1) ** 2])
+
+
 def test_comparison_columns_agree_with_the_parts(comparison):
     from grainshape.pod import ShapeModel, heldout_study
 

@@ -172,9 +172,15 @@ def fit_spherical_harmonics(radii, directions, degree: int, *, weights=None,
 class _SHSolver:
     """Weighted least squares on the harmonics up to one degree: one SVD, many right-hand sides."""
 
-    def __init__(self, d: np.ndarray, w: np.ndarray, degree: int, rcond: float):
+    def __init__(self, d: np.ndarray, w: np.ndarray, degree: int, rcond: float,
+                 basis: np.ndarray | None = None):
+        """``basis``: the harmonics of a degree of at least ``degree`` on ``d``, computed once
+        for several solvers (its first ``(degree + 1)^2`` columns are this degree's: every
+        column is one harmonic, evaluated alone)."""
         self.degree, self.w = degree, w
-        self.basis = real_spherical_harmonics(d, degree)
+        n_coef = (degree + 1) ** 2
+        self.basis = real_spherical_harmonics(d, degree) if basis is None \
+            else np.ascontiguousarray(basis[:, :n_coef])
         self.sw = np.sqrt(w)
         u, s, vt = np.linalg.svd(self.basis * self.sw[:, None], full_matrices=False)
         keep = s > rcond * s[0]
@@ -357,8 +363,9 @@ def harmonics_comparison(dataset, degrees=range(0, 16), *, directions=None, frac
         raise ParameterError(f"`degrees` up to {degs.max()} need {(degs.max() + 1) ** 2} "
                              f"coefficients, more than the {m} directions can determine")
     rcond = check_float(rcond, "rcond", low=0.0, high=1.0, low_open=True, high_open=True)
+    basis = real_spherical_harmonics(d, int(degs.max()))   # once: each degree takes its columns
     for i, big_l in enumerate(degs):  # one SVD per degree, all grains (raw and centred) at once
-        solver = _SHSolver(d, w, int(big_l), rcond)
+        solver = _SHSolver(d, w, int(big_l), rcond, basis)
         fit_raw, fit_x = solver.fit(radii), solver.fit(x)
         res_raw = ((radii - fit_raw.fitted) ** 2) @ w
         cols["sh"][i] = res_raw.sum() / num_raw.sum()
