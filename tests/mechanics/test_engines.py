@@ -111,6 +111,27 @@ def test_settle_in_lmgc90(specimens, tmp_path):
     assert (tmp_path / "l" / "lmgc90" / "index.json").is_file()
 
 
+def test_lmgc90_run_not_at_rest_names_its_steps_and_leaves_no_folder(specimens, tmp_path,
+                                                                     monkeypatch):
+    """A settle that ends with the grains still moving: the error says after how many steps
+    and how long a simulated time (a stand-in for the engine: no LMGC90 run needed)."""
+    import grainshape.export
+    import grainshape.export._lmgc90_settle as settle
+
+    def moving(folder, **kwargs):
+        return {"error": None, "kinetic_energy_final": 292.0, "iterations": 7098,
+                "dt": 1.7e-4}
+
+    monkeypatch.setattr(settle, "compas_lmgc90_version", lambda: "0.1.9")
+    monkeypatch.setattr(grainshape.export, "settle_lmgc90", moving)
+    out = tmp_path / "l"
+    with pytest.raises(MechanicsError, match=r"not at rest at the end of the 7098 steps "
+                                             r"\(1\.21 s; kinetic energy 292 J"):
+        run_test(specimens["few"], test="settle", engine="lmgc90", seed=0, output=out,
+                 parameters={"max_vertices": 12})
+    assert not out.exists()
+
+
 def _kept(folder):
     """A previous result folder of the same kind (which a run may replace whole)."""
     from grainshape._files import output_folder

@@ -52,10 +52,11 @@ def run_lmgc90(test: str, grains, params: dict, folder: Path, *, seed: int,
     if not result["kinetic_energy_final"] < ke_stop:
         raise MechanicsError("lmgc90", test, grains.folder,
                              f"the grains were not at rest at the end of the "
-                             f"{result.get('n_steps', '?')} steps (kinetic energy "
-                             f"{result['kinetic_energy_final']:.3g} J over {ke_stop:.3g} J)")
+                             f"{result['iterations']} steps ({result['iterations'] * result['dt']:.3g}"
+                             f" s; kinetic energy {result['kinetic_energy_final']:.3g} J over "
+                             f"{ke_stop:.3g} J)")
     return {"engine": "lmgc90", "positions": result["positions"],
             "vertices": result["vertices_final"], "grain_contacts": result["grain_contacts"],
             "box_lower": result["box_lower"], "box_upper": result["box_upper"],
-            "dt": result.get("dt"), "n_steps": result.get("n_steps"), "ke_stop_J": ke_stop,
+            "dt": result.get("dt"), "n_steps": result.get("iterations"), "ke_stop_J": ke_stop,
             "kinetic_energy_final": result["kinetic_energy_final"]}
