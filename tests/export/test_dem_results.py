@@ -199,6 +199,11 @@ def _fake_child(monkeypatch, *, returncode=0, reply=None, stderr="", raises=None
     ({"returncode": 0, "reply": json.dumps(_result(positions=[[0.0, float("nan"), 0.0]] * 2))},
      "non-finite values .* in positions: the run diverged"),
     ({"returncode": 0, "reply": json.dumps({"error": "x"})}, "the LMGC90 result lacks positions"),
+    ({"returncode": 0, "reply": json.dumps(_result(positions=[[0.5, 0.5, 0.1], [0.4, 0.6, -61.6]],
+                                                   names=["a", "b"]))},
+     r"1 of 2 grains left the box through its floor or walls .* lowest: b at z = -61.6 m"),
+    ({"returncode": 0, "reply": json.dumps(_result(positions=[[1.2, 0.5, 0.1], [0.4, 0.6, 0.2]]))},
+     r"1 of 2 grains left the box .* lowest: grain #0 at z = 0.1 m, the floor at 0 m"),
     ({"raises": subprocess.TimeoutExpired("python", 3.0)},
      "the LMGC90 run did not end within 3 s"),
 ])

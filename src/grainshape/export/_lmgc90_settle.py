@@ -386,7 +386,9 @@ def settle_lmgc90(source, *, density: float, dt: float | None = None,
     DEMRunError
         The run failed: a release of compas-lmgc90 that cannot run it, the child process
         exited with an error, was killed or timed out, or left no result, or the end state
-        holds NaN (a diverged run). No result file is written then.
+        holds NaN (a diverged run), or grains ended outside the box (through its floor or
+        walls: 117 of 318 grains of a 42 kg ballast specimen fell through the floor in 1.2 s,
+        docs/dem.md section 11). No result file is written then.
     ImportError
         compas-lmgc90 is not installed.
     """
@@ -497,6 +499,27 @@ def _check_result(result: dict, index_path: Path) -> None:
                                       f"in {', '.join(bad)}: the run diverged"
                                       + (f" ({result['error']})" if result.get("error") else "")
                                       + "; no result written")
+    lost = _lost_grains(result)
+    if lost:
+        names = result.get("names") or []
+        z = np.asarray(result["positions"], dtype=np.float64)[lost, 2]
+        worst = lost[int(np.argmin(z))]
+        name = names[worst] if worst < len(names) else f"grain #{worst}"
+        raise DEMRunError(index_path, f"{len(lost)} of {len(result['positions'])} grains left "
+                                      "the box through its floor or walls during the LMGC90 run "
+                                      f"(centre outside the box at the end; lowest: {name} at "
+                                      f"z = {float(z.min()):.3g} m, the floor at "
+                                      f"{float(result['box_lower'][2]):.3g} m); no result written")
+
+
+def _lost_grains(result: dict) -> list[int]:
+    """Indices of the grains whose final centre is outside the box (below the floor's top or
+    beyond a wall's inner face): LMGC90 let them through a wall."""
+    c = np.asarray(result["positions"], dtype=np.float64).reshape(-1, 3)
+    lo = np.asarray(result["box_lower"], dtype=np.float64)
+    hi = np.asarray(result["box_upper"], dtype=np.float64)
+    out = (c[:, 2] < lo[2]) | np.any(c[:, :2] < lo[:2], axis=1) | np.any(c[:, :2] > hi[:2], axis=1)
+    return [int(i) for i in np.flatnonzero(out)]
 
 
 def _child(request: str) -> None:
