@@ -109,6 +109,16 @@ def test_settle_in_lmgc90(specimens, tmp_path):
     assert r.value("coordination") > 0
     assert (tmp_path / "l" / "lmgc90" / "lmgc90_result.json").is_file()
     assert (tmp_path / "l" / "lmgc90" / "index.json").is_file()
+    # parameters.csv states the box the grains settled in: the starting column of ten grains
+    # needs more than the 1.2 d_max asked for
+    import json
+
+    result = json.loads((tmp_path / "l" / "lmgc90" / "lmgc90_result.json").read_text())
+    width = min(np.subtract(result["box_upper"], result["box_lower"])[:2])
+    row = {p["name"]: p for p in _rows(tmp_path / "l" / "parameters.csv")}["box_width"]
+    assert width > 1.2 * d_max
+    assert float(row["value"]) == pytest.approx(width, rel=1e-12)
+    assert "widened from" in row["reason"] and "given" in row["reason"]
 
 
 def test_lmgc90_run_not_at_rest_names_its_steps_and_leaves_no_folder(specimens, tmp_path,

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._setup import MechanicsError
+from ._setup import MechanicsError, Parameter
 
 __all__ = ["run_lmgc90"]
 
@@ -46,6 +46,15 @@ def run_lmgc90(test: str, grains, params: dict, folder: Path, *, seed: int,
                                   theta=float(params["theta"].value), timeout=timeout,
                                   result_file=folder / "lmgc90_result.json")
     ke_stop = float(params["ke_stop"].value) * float(np.sum(grains.mass_kg)) * 9.81 * grains.d50
+    width = float(min(np.subtract(result["box_upper"], result["box_lower"])[:2]))
+    asked = params["box_width"]
+    if width > float(asked.value) * (1.0 + 1e-9):
+        # the starting column of the grains needs a wider footprint than asked for: say so in
+        # parameters.csv, whose box_width is the box the grains settled in
+        params["box_width"] = Parameter(
+            "box_width", width, "m", f"{asked.reason}; widened from {float(asked.value):.4g} m "
+            f"to the footprint of the starting column of the {len(polys)} grains (the layout of "
+            "settle_lmgc90: a grid of grain-sized cells)")
     if result.get("error"):
         raise MechanicsError("lmgc90", test, grains.folder,
                              f"LMGC90 stopped during the run: {result['error']}")
