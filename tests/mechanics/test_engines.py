@@ -130,7 +130,7 @@ def test_lmgc90_run_not_at_rest_names_its_steps_and_leaves_no_folder(specimens, 
 
     def moving(folder, **kwargs):
         return {"error": None, "kinetic_energy_final": 292.0, "iterations": 7098,
-                "dt": 1.7e-4}
+                "dt": 1.7e-4, "box_lower": [0.0, 0.0, 0.0], "box_upper": [0.7, 0.7, 1.2]}
 
     monkeypatch.setattr(settle, "compas_lmgc90_version", lambda: "0.1.9")
     monkeypatch.setattr(grainshape.export, "settle_lmgc90", moving)
