@@ -115,6 +115,11 @@ def test_identical_and_disjoint_samples():
     assert p == pytest.approx(2.0 / math.comb(20, 10), rel=1e-14)   # the two extreme paths
 
 
+def test_nan_propagates_as_in_scipy():
+    d, p = _kstest.ks_2samp([1.0, 2.0, np.nan], [1.0, 2.0, 3.0])
+    assert np.isnan(d) and np.isnan(p)
+
+
 def test_empty_sample_is_refused():
     with pytest.raises(ValueError, match="non-empty"):
         _kstest.ks_2samp([], [1.0])

@@ -133,13 +133,16 @@ def ks_2samp(a, b) -> tuple[float, float]:
     """Two-sided two-sample KS test of the 1-D samples ``a`` and ``b``: ``(D, p-value)``.
 
     The statistic is ``scipy.stats.ks_2samp``'s, to the last bit; the p-value is exact when neither sample has
-    more than :data:`EXACT_MAX_N` values, else scipy's asymptotic one.
+    more than :data:`EXACT_MAX_N` values, else scipy's asymptotic one. A NaN in either sample
+    gives ``(nan, nan)``, as scipy's.
     """
     a = np.asarray(a, dtype=np.float64).ravel()
     b = np.asarray(b, dtype=np.float64).ravel()
     n, m = a.size, b.size
     if n == 0 or m == 0:
         raise ValueError("ks_2samp needs two non-empty samples")
+    if np.isnan(a).any() or np.isnan(b).any():
+        return float("nan"), float("nan")          # as scipy's (nan_policy "propagate")
     if max(n, m) > EXACT_MAX_N:
         from scipy.stats import ks_2samp as scipy_ks_2samp
 
