@@ -34,17 +34,32 @@ __all__ = ["EXACT_MAX_N", "ks_2samp", "ks_statistic", "ks_pvalue"]
 EXACT_MAX_N = 10000
 
 
-def _counts(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    a = np.sort(np.asarray(a, dtype=np.float64).ravel())
-    b = np.sort(np.asarray(b, dtype=np.float64).ravel())
-    pooled = np.concatenate([a, b])
-    return (np.searchsorted(a, pooled, side="right"), np.searchsorted(b, pooled, side="right"))
+def _samples(a, b) -> tuple[np.ndarray, np.ndarray]:
+    a = np.asarray(a, dtype=np.float64).ravel()
+    b = np.asarray(b, dtype=np.float64).ravel()
+    if a.size == 0 or b.size == 0:
+        raise ValueError("ks_2samp needs two non-empty samples")
+    return a, b
+
+
+def _lattice(a: np.ndarray, b: np.ndarray) -> tuple[int, float]:
+    """``(k, D)`` of two non-empty NaN-free samples of ``n`` and ``m`` values: ``k = D n m``,
+    the largest ``|i m - j n|`` over the pooled ordered sample (an integer), and ``D`` as the
+    ratio of the integers ``k / g`` and ``lcm(n, m)`` (the rounding of scipy's exact mode)."""
+    n, m = a.size, b.size
+    sa, sb = np.sort(a), np.sort(b)
+    pooled = np.concatenate([sa, sb])
+    ca = np.searchsorted(sa, pooled, side="right").astype(np.int64)
+    cb = np.searchsorted(sb, pooled, side="right").astype(np.int64)
+    k = int(np.max(np.abs(ca * m - cb * n)))
+    g = math.gcd(n, m)
+    return k, (k // g) / ((n // g) * m)
 
 
 def ks_statistic(a, b) -> float:
-    """``sup |F_a - F_b|`` of the two empirical CDFs (NaN-free 1-D samples, none empty)."""
-    ca, cb = _counts(a, b)
-    return float(np.max(np.abs(ca / len(a) - cb / len(b)))) if ca.size else 0.0
+    """``sup |F_a - F_b|`` of the two empirical CDFs of NaN-free 1-D samples (the statistic of
+    :func:`ks_2samp` for samples of up to :data:`EXACT_MAX_N` values), without the p-value."""
+    return _lattice(*_samples(a, b))[1]
 
 
 def _outside_loops(n: int, m: int, k: int) -> float:
@@ -136,11 +151,8 @@ def ks_2samp(a, b) -> tuple[float, float]:
     more than :data:`EXACT_MAX_N` values, else scipy's asymptotic one. A NaN in either sample
     gives ``(nan, nan)``, as scipy's.
     """
-    a = np.asarray(a, dtype=np.float64).ravel()
-    b = np.asarray(b, dtype=np.float64).ravel()
+    a, b = _samples(a, b)
     n, m = a.size, b.size
-    if n == 0 or m == 0:
-        raise ValueError("ks_2samp needs two non-empty samples")
     if np.isnan(a).any() or np.isnan(b).any():
         return float("nan"), float("nan")          # as scipy's (nan_policy "propagate")
     if max(n, m) > EXACT_MAX_N:
@@ -148,8 +160,5 @@ def ks_2samp(a, b) -> tuple[float, float]:
 
         res = scipy_ks_2samp(a, b)
         return float(res.statistic), float(res.pvalue)
-    ca, cb = _counts(a, b)
-    k = int(np.max(np.abs(ca.astype(np.int64) * m - cb.astype(np.int64) * n)))
-    # D as the ratio of the integers k / g and lcm(n, m), the rounding of scipy's exact mode
-    g = math.gcd(n, m)
-    return (k // g) / ((n // g) * m), ks_pvalue(n, m, k)
+    k, d = _lattice(a, b)
+    return d, ks_pvalue(n, m, k)

@@ -243,14 +243,6 @@ class ReconstructionStudy:
         return out
 
 
-def _ks(a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
-    if np.array_equal(np.sort(a), np.sort(b)):
-        return 0.0, 1.0  # identical samples
-    from .._kstest import ks_2samp  # compiles or loads its numba loop: only when used
-
-    return ks_2samp(a, b)
-
-
 def _relative(rebuilt: np.ndarray, real: np.ndarray) -> np.ndarray:
     return np.abs(rebuilt - real) / np.abs(real)
 
@@ -290,6 +282,7 @@ def reconstruction_study(dataset, model: ShapeModel | None = None,
         A dataset without properties or directions, a model on other directions, a threshold
         outside (0, 1), a grain index out of range.
     """
+    from .._kstest import ks_2samp  # compiles or loads its numba loop: only when used
     from ..geometry import radial_properties
 
     if not _is_dataset(dataset):
@@ -351,7 +344,7 @@ def reconstruction_study(dataset, model: ShapeModel | None = None,
         descriptors = _descriptor_names(rebuilt, radial_ref, original, n_grains)
         for r, real in refs.items():
             for d in descriptors:
-                s, p = _ks(rebuilt[d], real[d])
+                s, p = ks_2samp(rebuilt[d], real[d])
                 ks_stat[r].setdefault(d, np.full(len(thr), np.nan))[i] = s
                 ks_p[r].setdefault(d, np.full(len(thr), np.nan))[i] = p
             for q in ("volume", "area"):
