@@ -266,6 +266,12 @@ def test_direct_shear_in_liggghts(specimens, tmp_path):
         # the lower box moved by the set displacement, and the record covers it
         assert c["u"][-1] == pytest.approx(0.08 * 0.2, rel=0.02)
         assert len(c["u"]) > 300
+    # the deck removes the templates once inserted (the set-up of a run checks each against
+    # all the others), after the insertion that needs them
+    lines = (out / "liggghts" / "shear_10kPa" / "in.mechanics").read_text().split("\n")
+    released = [x for x in lines if x.startswith(("unfix pts", "unfix pdd"))]
+    assert sorted(released) == sorted(["unfix pdd"] + [f"unfix pts{i}" for i in range(40)])
+    assert lines.index("run 1") < lines.index("unfix ins") < lines.index("unfix pdd")
     rows = _rows(out / "mechanics.csv")
     assert {x["unit"] for x in rows if "angle" in x["measure"]} == {"deg"}
     params = {p["name"]: p for p in _rows(out / "parameters.csv")}

@@ -11,6 +11,7 @@ import pytest
 
 from grainshape.cli import main
 from grainshape.export import packing_measures, read_liggghts_deposit
+from grainshape.export._liggghts import TEMPLATE_NTRY
 
 pytestmark = pytest.mark.liggghts
 
@@ -65,3 +66,38 @@ def test_clump_specimen_settles_in_liggghts(small_study, tmp_path):
     print(f"\nLIGGGHTS clumps: porosity {m.porosity:.3f} +- {m.porosity_stderr:.3f}, "
           f"coordination {m.coordination:.2f}, {r['steps']} steps x dt {r['dt']:.3g} s, "
           f"KE end/peak {r['kinetic_energy_final'] / ke.max():.1e}")
+
+
+def test_fewer_monte_carlo_points_of_the_templates_change_no_bit(small_study, tmp_path):
+    """With mass and inertia given, the templates' Monte Carlo points only weigh the spheres for
+    CFD coupling: the deposition with 10^5 of them (grainshape's) is the one with 10^6 (the
+    earlier decks') to the last printed digit."""
+    if shutil.which("liggghts") is None:
+        pytest.skip("the `liggghts` program is not on PATH (Debian package liggghts; "
+                    ".ci/run installs it)")
+    grading = tmp_path / "ballast.csv"
+    grading.write_text(GRADING)
+    out = tmp_path / "clumps"
+    assert main(["specimen", str(small_study), "--grading", str(grading), "--count", "12",
+                 "--density", "2700", "--format", "clumps", "--clump-error", "0.1",
+                 "--seed", "2", "--output", str(out), "-q"]) == 0
+    ours = out / "liggghts"
+    more = tmp_path / "more"
+    shutil.copytree(ours, more)
+    templates = (more / "templates.in").read_text()
+    assert templates.count(f" ntry {TEMPLATE_NTRY} ") == 12
+    (more / "templates.in").write_text(templates.replace(f" ntry {TEMPLATE_NTRY} ",
+                                                         " ntry 1000000 "))
+    outputs = ("initial.dump", "final.dump", "kinetic_energy.txt", "contacts.dump")
+    for folder in (ours, more):
+        for name in outputs:
+            (folder / name).unlink(missing_ok=True)
+        run = subprocess.run(["liggghts", "-in", "in.deposit"], cwd=folder,
+                             capture_output=True, text=True, timeout=600,
+                             stdin=subprocess.DEVNULL)
+        assert run.returncode == 0, run.stdout[-3000:]
+    for name in outputs:
+        assert (more / name).read_bytes() == (ours / name).read_bytes(), name
+    # and the run did something: the grains fell
+    r = read_liggghts_deposit(ours)
+    assert np.all(np.array(r["positions"])[:, 2] < np.array(r["initial_positions"])[:, 2])

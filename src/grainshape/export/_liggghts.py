@@ -64,12 +64,21 @@ def liggghts_primes(n: int, start: int = FIRST_SEED) -> list[int]:
     return out
 
 
+#: Monte Carlo points of a template. With ``mass``, ``inertia_tensor`` and ``use_density``
+#: given, LIGGGHTS-PUBLIC 3.8 uses them only for the spheres' volume weights of CFD coupling
+#: (``FixTemplateMultisphere::calc_volumeweight``), nothing of the DEM run: 10^5 (under it
+#: LIGGGHTS warns) gives the same run to the last bit as 10^6 (docs/dem.md section 11,
+#: "Cost of a LIGGGHTS run") in a tenth of the time (about 30 s for 454 templates).
+TEMPLATE_NTRY = 100000
+
+
 def template_line(i: int, seed: int, stem: str, n_spheres: int, density: float, mass: float,
                   inertia) -> str:
     """One ``fix particletemplate/multisphere`` line (mass, inertia, ``use_density``)."""
     t = np.asarray(inertia, dtype=float).tolist()
     return (f"fix pts{i} all particletemplate/multisphere {seed} atom_type 1 "
-            f"density constant {float(density)!r} nspheres {int(n_spheres)} ntry 1000000 "
+            f"density constant {float(density)!r} nspheres {int(n_spheres)} "
+            f"ntry {TEMPLATE_NTRY} "
             f"spheres file {stem}.txt scale 1.0 type {i + 1} "
             f"mass {float(mass)!r} use_density inertia_tensor "
             f"{t[0][0]!r} {t[0][1]!r} {t[0][2]!r} {t[1][1]!r} {t[1][2]!r} {t[2][2]!r}")
@@ -149,6 +158,25 @@ run 1
 write_dump all custom initial.dump id id_multisphere x y z radius mass modify format {DUMP_FORMAT}
 fix rec all print {record} "${{st}} ${{ke}}" file kinetic_energy.txt screen no title "# step ke_J"
 """
+
+
+def release_templates(n: int) -> str:
+    """The deck lines that remove the distribution ``pdd`` and the ``n`` templates once they
+    are inserted (after ``unfix ins``, which refers to them). The bodies keep their masses,
+    inertia and spheres, and the set-up of every later ``run`` no longer checks each template
+    against every other (LIGGGHTS' ``FixTemplateMultisphere::init``, whose time grows as the
+    fourth power of the number of templates: about 50 s a run for 454).
+
+    Not the same bits: the distribution takes part in the set-up of a run too (without it
+    LIGGGHTS reports another memory use of its neighbour structures), so a run of colliding
+    grains then follows another trajectory of the same physics (a heap of 50 real grains: 3.7
+    degrees instead of 3.4; the direct shear of 40 grains differs from the first record on;
+    one stress of the study's wide box, 454 grains, came out the same to the last bit). The
+    direct shear, with four set-ups a stress, releases them (docs/dem.md section 11, "Cost of
+    a LIGGGHTS run"); the other decks keep them, and their runs of before."""
+    return ("# the distribution and the templates served the insertion only (the set-up of "
+            "a run\n# checks every template against all the others)\nunfix pdd\n"
+            + "".join(f"unfix pts{i}\n" for i in range(n)))
 
 
 #: The number format of the dumps (atom id, body id, x y z, radius, body mass).

@@ -63,6 +63,7 @@ from ..export._liggghts import (
     deck_insertion,
     deck_preamble,
     liggghts_primes,
+    release_templates,
     wall_law,
 )
 from ._liggghts import (
@@ -187,7 +188,7 @@ fix pxhi all {law} primitive type 2 xplane {L!r}
 {ywalls}compute zmax all reduce max z
 """
 
-_SETTLE = ("unfix ins\nthermo_style custom step atoms c_ke c_zmax\nrun {fall}\n"
+_SETTLE = ("unfix ins\n{release}thermo_style custom step atoms c_ke c_zmax\nrun {fall}\n"
            + _loop("a", "settle", "settled", "${{ke}} < {ke_stop!r}", "{chunks}",
                    _fail("NOT AT REST after {max_time!r} s (deposition)"))
            + 'print "GRAINSHAPE AT REST deposition step ${{st}}"\n')
@@ -273,8 +274,8 @@ def shear_script(sigma: float, p: dict, grains, geo: dict, *, n: int, seeds,
             + _BOX.format(law=law, L=L, ywalls=ywalls)
             + deck_insertion(n=n, seed_pdd=seeds[0], seed_ins=seeds[1], region=region,
                              thermo=max(1000, chunk), record=chunk)
-            + _SETTLE.format(fall=fall, chunk=chunk, chunks=chunks, ke_stop=ke_stop,
-                             max_time=max_time)
+            + _SETTLE.format(release=release_templates(n), fall=fall, chunk=chunk,
+                             chunks=chunks, ke_stop=ke_stop, max_time=max_time)
             + _LID.format(lid_above=r_max, cx=0.5 * L, cy=0.5 * W, unfix_y=unfix_y,
                           target=-force, force=force,
                           vel_max=float(p["servo_vel_max"]), kp=float(p["servo_kp"]), law=law,
