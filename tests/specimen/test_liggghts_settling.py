@@ -18,16 +18,22 @@ pytestmark = pytest.mark.liggghts
 GRADING = "sieve_mm,passing_percent\n22.4,0\n31.5,12\n40,45\n50,88\n63,100\n"
 
 
-def test_clump_specimen_settles_in_liggghts(small_study, tmp_path):
+def _clump_specimen(study, tmp_path, count: int, seed: int):
+    """A clump specimen of ``count`` grains (``grainshape specimen --format clumps``)."""
     if shutil.which("liggghts") is None:
         pytest.skip("the `liggghts` program is not on PATH (Debian package liggghts; "
                     ".ci/run installs it)")
     grading = tmp_path / "ballast.csv"
     grading.write_text(GRADING)
     out = tmp_path / "clumps"
-    assert main(["specimen", str(small_study), "--grading", str(grading), "--count", "16",
+    assert main(["specimen", str(study), "--grading", str(grading), "--count", str(count),
                  "--density", "2700", "--format", "clumps", "--clump-error", "0.1",
-                 "--seed", "1", "--output", str(out), "-q"]) == 0
+                 "--seed", str(seed), "--output", str(out), "-q"]) == 0
+    return out
+
+
+def test_clump_specimen_settles_in_liggghts(small_study, tmp_path):
+    out = _clump_specimen(small_study, tmp_path, 16, 1)
     lig = out / "liggghts"
     # stdout captured, not `-screen none`: LIGGGHTS 3.8.0 segfaults with it (docs/dem.md)
     run = subprocess.run(["liggghts", "-in", "in.deposit"], cwd=lig, capture_output=True,
@@ -72,16 +78,7 @@ def test_fewer_monte_carlo_points_of_the_templates_change_no_bit(small_study, tm
     """With mass and inertia given, the templates' Monte Carlo points only weigh the spheres for
     CFD coupling: the deposition with 10^5 of them (grainshape's) is the one with 10^6 (the
     earlier decks') to the last printed digit."""
-    if shutil.which("liggghts") is None:
-        pytest.skip("the `liggghts` program is not on PATH (Debian package liggghts; "
-                    ".ci/run installs it)")
-    grading = tmp_path / "ballast.csv"
-    grading.write_text(GRADING)
-    out = tmp_path / "clumps"
-    assert main(["specimen", str(small_study), "--grading", str(grading), "--count", "12",
-                 "--density", "2700", "--format", "clumps", "--clump-error", "0.1",
-                 "--seed", "2", "--output", str(out), "-q"]) == 0
-    ours = out / "liggghts"
+    ours = _clump_specimen(small_study, tmp_path, 12, 2) / "liggghts"
     more = tmp_path / "more"
     shutil.copytree(ours, more)
     templates = (more / "templates.in").read_text()
