@@ -134,10 +134,11 @@ def run_one(cache: Path, spec: Path, test: str, engine: str, seed: int, params: 
     return out
 
 
-def collect(cache: Path) -> dict:
-    """``{(test, engine, measure): {set: [values over seeds]}}`` of the finished runs."""
+def collect(cache: Path, runs: str = "runs/*/mechanics.csv") -> dict:
+    """``{(test, engine, measure): {set: [values over seeds]}}`` of the finished runs
+    (``runs``: their ``mechanics.csv`` files under ``cache``, a glob pattern)."""
     data: dict = {}
-    for path in sorted((cache / "runs").glob("*/mechanics.csv")):
+    for path in sorted(cache.glob(runs)):
         name = path.parent.name.split("_s")[0]
         with open(path, newline="", encoding="utf-8") as handle:
             for row in csv.DictReader(handle):
@@ -188,7 +189,9 @@ def table(data: dict) -> str:
     return "\n".join(lines)
 
 
-def figures(data: dict, cache: Path) -> list:
+def figures(data: dict, cache: Path, stem: str = "dem_equivalence") -> list:
+    """One figure per test and engine, ``<cache>/<stem>_<test>_<engine>.png``: every seed of
+    every set a point, the sets side by side, the real stones' mean ± 2 s.d. shaded."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -216,7 +219,7 @@ def figures(data: dict, cache: Path) -> list:
             ax.set_title(f"{key[2]}", fontsize=9)
         fig.suptitle(f"{test} in {engine}: each point one seed", fontsize=10)
         fig.tight_layout()
-        path = cache / f"dem_equivalence_{test}_{engine}.png"
+        path = cache / f"{stem}_{test}_{engine}.png"
         fig.savefig(path, dpi=110)
         plt.close(fig)
         out.append(path)

@@ -6,8 +6,10 @@ parameters of a named configuration on specimens of a ``dem_equivalence.py`` cac
 there: ``--sets real,spheres --runs shear:liggghts``), one run at a time, each cached as
 ``<cache>/shear_configs/<config>/<specimen>/`` (a run is done when its ``mechanics.csv``
 exists), and writes every run's numbers to ``<cache>/shear_configs.csv`` (one row per run and
-normal stress, with the peak measures below and the run's wall time) and the summary per
-configuration and set to ``<cache>/shear_configs.md``::
+normal stress, with the peak measures below and the run's wall time), the summary per
+configuration and set to ``<cache>/shear_configs.md``, and per configuration the study's
+table (``dem_equivalence.py``'s, every set against the real stones' band) to
+``<cache>/shear_configs_<config>.md`` with its figure::
 
     python benchmarks/shear_configs.py --cache CACHE --config base --specimens real_s0,spheres_s0
     python benchmarks/shear_configs.py --cache CACHE --config long --params '{"shear_aspect": 2}'
@@ -145,6 +147,27 @@ def summary(rows: list) -> str:
     return "\n".join(lines)
 
 
+def study_tables(cache: Path) -> str:
+    """Per configuration, the study's table of ``dem_equivalence.py`` (the test's own measures
+    from each run's ``mechanics.csv``: every set's mean ± s.d., the default generator's
+    difference from the real stones with its standard error, where each set lies against the
+    real stones' mean ± 2 s.d.) in ``<cache>/shear_configs_<config>.md``, and its figure
+    ``<cache>/shear_configs_<config>_shear_liggghts.png``."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    import dem_equivalence
+
+    texts = []
+    for folder in sorted(p for p in (cache / "shear_configs").glob("*") if p.is_dir()):
+        data = dem_equivalence.collect(cache, f"shear_configs/{folder.name}/*/mechanics.csv")
+        if not data:
+            continue
+        text = f"configuration {folder.name}\n\n" + dem_equivalence.table(data)
+        (cache / f"shear_configs_{folder.name}.md").write_text(text + "\n")
+        dem_equivalence.figures(data, cache, stem=f"shear_configs_{folder.name}")
+        texts.append(text)
+    return "\n\n".join(texts)
+
+
 def write_tables(cache: Path) -> str:
     rows = collect(cache)
     if rows:
@@ -154,7 +177,7 @@ def write_tables(cache: Path) -> str:
             w.writerows(rows)
     text = summary(rows)
     (cache / "shear_configs.md").write_text(text + "\n")
-    return text
+    return text + "\n\n" + study_tables(cache)
 
 
 def main(argv=None) -> int:
