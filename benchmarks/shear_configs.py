@@ -153,7 +153,9 @@ def study_tables(cache: Path) -> str:
     difference from the real stones with its standard error, where each set lies against the
     real stones' mean ± 2 s.d.) in ``<cache>/shear_configs_<config>.md``, and its figure
     ``<cache>/shear_configs_<config>_shear_liggghts.png``."""
-    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    here = str(Path(__file__).resolve().parent)
+    if here not in sys.path:        # called after every run: put the folder on the path once
+        sys.path.insert(0, here)
     import dem_equivalence
 
     texts = []
