@@ -68,7 +68,7 @@ def liggghts_primes(n: int, start: int = FIRST_SEED) -> list[int]:
 #: given, LIGGGHTS-PUBLIC 3.8 uses them only for the spheres' volume weights of CFD coupling
 #: (``FixTemplateMultisphere::calc_volumeweight``), nothing of the DEM run: 10^5 (under it
 #: LIGGGHTS warns) gives the same run to the last bit as 10^6 (docs/dem.md section 11,
-#: "Cost of a LIGGGHTS run") in a tenth of the time (about 30 s for 454 templates).
+#: "Cost of a LIGGGHTS run") in a tenth of the time (10^6 took about 30 s for 454 templates).
 TEMPLATE_NTRY = 100000
 
 
@@ -171,7 +171,8 @@ def release_templates(n: int) -> str:
     LIGGGHTS reports another memory use of its neighbour structures), so a run of colliding
     grains then follows another trajectory of the same physics (a heap of 50 real grains: 3.7
     degrees instead of 3.4; the direct shear of 40 grains differs from the first record on;
-    one stress of the study's wide box, 454 grains, came out the same to the last bit). The
+    of 16 stresses of the study's wide box, 454 and 556 grains, 11 came out the same to the
+    last bit, and one stress of the default box, 318 grains). The
     direct shear, with four set-ups a stress, releases them (docs/dem.md section 11, "Cost of
     a LIGGGHTS run"); the other decks keep them, and their runs of before."""
     return ("# the distribution and the templates served the insertion only (the set-up of "
